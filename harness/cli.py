@@ -1,0 +1,166 @@
+"""The `harness` command: list, demos, train, eval, run.
+
+Every step of `run` is its own subcommand too, so a user can generate demonstrations once,
+train once and evaluate many times; each resumes or reuses finished work.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+DEFAULT_CACHE = Path(os.environ.get("FOLD_HARNESS_CACHE", ".cache/fold-harness"))
+
+
+def _splits(text: str) -> tuple[str, ...]:
+    return tuple(s.strip() for s in text.split(",") if s.strip())
+
+
+def _common(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--task", required=True, help="task name (see `harness list`)")
+    parser.add_argument("--preset", default="default",
+                        help="simulator preset: default, or tiny for fast CPU smoke runs")
+    parser.add_argument("--seed", type=int, default=0, help="first episode seed")
+    parser.add_argument("--workers", type=int, default=1, help="parallel episode processes")
+    parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE,
+                        help="cache of initial states, oracle references and datasets")
+    parser.add_argument("--no-progress", action="store_true", help="hide progress bars")
+
+
+def _eval_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--method", required=True, help="method name (see `harness list`)")
+    parser.add_argument("--split", default="si,usi,ut", type=_splits,
+                        help="comma-separated evaluation splits (si, usi, ut)")
+    parser.add_argument("--episodes", type=int, default=10,
+                        help="episodes per split (the paper's protocol uses 50)")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="result directory (default: results/runs/<method>-<task>-<preset>)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="harness", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    sub.add_parser("list", help="tasks, splits and methods")
+
+    demos = sub.add_parser("demos", help="oracle demonstrations of the training split")
+    _common(demos)
+    demos.add_argument("--episodes", type=int, default=100, help="training episodes")
+    demos.add_argument("--out", type=Path, default=None, help="dataset directory (default: cache)")
+
+    train = sub.add_parser("train", help="train a method on a demonstration dataset")
+    train.add_argument("--method", required=True)
+    train.add_argument("--dataset", type=Path, required=True)
+    train.add_argument("--out", type=Path, required=True, help="checkpoint directory")
+    train.add_argument("--seed", type=int, default=0)
+
+    ev = sub.add_parser("eval", help="evaluate a method on a task's splits")
+    _common(ev)
+    _eval_args(ev)
+    ev.add_argument("--checkpoint", default=None, help="trained policy directory")
+
+    run = sub.add_parser("run", help="demos (cached) + training + evaluation + table row")
+    _common(run)
+    _eval_args(run)
+    run.add_argument("--demos", type=int, default=100, help="training episodes for learners")
+    return parser
+
+
+def _default_out(args: argparse.Namespace) -> Path:
+    return args.out or Path("results") / "runs" / f"{args.method}-{args.task}-{args.preset}"
+
+
+def cmd_list() -> None:
+    from tasks.registry import SPLITS, get_task, list_tasks
+
+    from harness.methods.registry import get_method, list_methods
+
+    print("tasks:")
+    for name in list_tasks():
+        task = get_task(name)
+        print(f"  {name:10s} {task.describe()}")
+    print("splits: " + ", ".join(SPLITS))
+    print("methods:")
+    for name in list_methods():
+        print(f"  {name:10s} {get_method(name).description}")
+
+
+def _eval_config(args: argparse.Namespace, checkpoint: str | None):
+    from harness.evaluation import EvalConfig
+
+    return EvalConfig(method=args.method, task=args.task, out=_default_out(args),
+                      splits=args.split, episodes=args.episodes, seed=args.seed,
+                      sim_preset=args.preset, checkpoint=checkpoint, workers=args.workers,
+                      cache_dir=args.cache, progress=not args.no_progress)
+
+
+def cmd_eval(args: argparse.Namespace, checkpoint: str | None) -> dict:
+    from harness.evaluation import evaluate
+    from harness.tables import summary_row
+
+    summary = evaluate(_eval_config(args, checkpoint))
+    print(summary_row(summary))
+    print(f"summary: {_default_out(args) / 'summary.json'}")
+    return summary
+
+
+def cmd_demos(args: argparse.Namespace) -> Path:
+    from harness.demos import DemoConfig, generate_demos
+
+    path = generate_demos(DemoConfig(task=args.task, episodes=args.episodes, seed=args.seed,
+                                     sim_preset=args.preset, cache_dir=args.cache,
+                                     out=args.out, workers=args.workers,
+                                     progress=not args.no_progress))
+    print(f"dataset: {path}")
+    return path
+
+
+def cmd_train(method_name: str, dataset: Path, out: Path, seed: int) -> Path:
+    from harness.data import DemoDataset
+    from harness.methods.registry import get_method
+
+    method = get_method(method_name)
+    policy = method.train(DemoDataset(dataset), {}, seed)
+    policy.save(out)
+    print(f"checkpoint: {out}")
+    return out
+
+
+def cmd_run(args: argparse.Namespace) -> dict:
+    from harness.methods.registry import get_method
+
+    method = get_method(args.method)
+    checkpoint = None
+    if method.needs_training:
+        args.episodes_demo = args.demos
+        demo_args = argparse.Namespace(**{**vars(args), "episodes": args.demos, "out": None})
+        dataset = cmd_demos(demo_args)
+        checkpoint = str(cmd_train(args.method, dataset, _default_out(args) / "checkpoint",
+                                   args.seed))
+    return cmd_eval(args, checkpoint)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        if args.command == "list":
+            cmd_list()
+        elif args.command == "demos":
+            cmd_demos(args)
+        elif args.command == "train":
+            cmd_train(args.method, args.dataset, args.out, args.seed)
+        elif args.command == "eval":
+            cmd_eval(args, args.checkpoint)
+        elif args.command == "run":
+            cmd_run(args)
+    except (ValueError, FileNotFoundError) as err:
+        print(f"harness: error: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+
+

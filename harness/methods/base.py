@@ -1,0 +1,62 @@
+"""The one policy interface every method implements, built-in or plugin.
+
+A `Method` is the factory side (train, load, build untrained); a `Policy` is what acts in
+an episode. The protocol code only ever sees these two, found by name in the registry.
+"""
+
+from __future__ import annotations
+
+import json
+from abc import ABC, abstractmethod
+from pathlib import Path
+from typing import Any, ClassVar
+
+from harness.types import Action, Observation
+
+
+class Policy(ABC):
+    """Acts in episodes: `reset()` at each episode start, then `act()` once per step."""
+
+    def reset(self) -> None:  # noqa: B027 - stateless policies need no reset
+        """Called at the start of every episode."""
+
+    @abstractmethod
+    def act(self, observation: Observation) -> Action:
+        """The pick/place (pixels, per arm) for this observation."""
+
+    def save(self, directory: str | Path) -> None:
+        """Write what `Method.load` needs to rebuild this policy."""
+        directory = Path(directory)
+        directory.mkdir(parents=True, exist_ok=True)
+        (directory / "policy.json").write_text(json.dumps(self.describe(), indent=2) + "\n")
+
+    def describe(self) -> dict[str, Any]:
+        return {"policy": type(self).__name__}
+
+
+class Method(ABC):
+    """A registered method: how to get a policy, trained or not.
+
+    Class attributes tell the harness what it may give the method:
+    `needs_training` (the run command trains before evaluating) and `privileged`
+    (only the oracle may read simulator truth in `Observation.privileged`).
+    """
+
+    name: ClassVar[str] = ""
+    description: ClassVar[str] = ""
+    needs_training: ClassVar[bool] = False
+    privileged: ClassVar[bool] = False
+
+    @abstractmethod
+    def build(self, config: dict[str, Any], seed: int) -> Policy:
+        """An untrained (or scripted) policy."""
+
+    def train(self, dataset: Any, config: dict[str, Any], seed: int) -> Policy:
+        """Train on a demonstration dataset; scripted methods just build."""
+        return self.build(config, seed)
+
+    def load(self, directory: str | Path, seed: int = 0) -> Policy:
+        """Rebuild a saved policy; scripted methods rebuild from the saved config."""
+        path = Path(directory) / "policy.json"
+        config = json.loads(path.read_text()).get("config", {}) if path.exists() else {}
+        return self.build(config, seed)

@@ -1,0 +1,88 @@
+"""The oracle reference rollouts, cached on disk and shared by every method.
+
+The success metric compares a method's cloth after each step with the oracle's cloth
+after the same step of the same episode. That reference depends only on the plan, the
+simulator preset and the camera (the oracle acts through pixels like everyone), so it is
+computed once per episode and kept as a small npz keyed by those parameters.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from harness.episodes import RolloutResult, RolloutSpec
+from harness.sim.config import get_preset
+
+REFERENCE_FORMAT = 1
+
+
+@dataclass(frozen=True)
+class Reference:
+    positions_after: np.ndarray  # (S, N, 3): the oracle's cloth after each step
+    depth_after: np.ndarray  # (S, H, W) float32: subgoal frames for goal-conditioned methods
+    diverged: str | None = None
+
+
+def reference_key(spec: RolloutSpec) -> str:
+    payload = {
+        "format": REFERENCE_FORMAT,
+        "plan": spec.plan.to_dict(),
+        "sim": asdict(get_preset(spec.sim_preset)),
+        "camera": spec.camera.to_dict(),
+    }
+    blob = json.dumps(payload, sort_keys=True, default=str).encode()
+    return hashlib.sha256(blob).hexdigest()[:20]
+
+
+def reference_path(cache_root: Path, spec: RolloutSpec) -> Path:
+    plan = spec.plan
+    name = f"{plan.split}-{plan.seed}-{reference_key(spec)}.npz"
+    return cache_root / "references" / plan.task / name
+
+
+def reference_spec(spec: RolloutSpec) -> RolloutSpec:
+    """The spec of the all-oracle reference rollout of the same episode."""
+    return RolloutSpec(plan=spec.plan, method="oracle", sim_preset=spec.sim_preset,
+                       camera=spec.camera, state_cache=spec.state_cache, keep_frames=True)
+
+
+def reference_from_rollout(result: RolloutResult) -> Reference:
+    n = len(result.initial_positions)
+    positions = (np.stack([s.positions_after for s in result.steps]) if result.steps
+                 else np.zeros((0, n, 3)))
+    # the frame a step acted on shows the cloth after the previous step
+    frames = [s.frame for s in result.steps[1:]]
+    if result.final_frame is not None:
+        frames.append(result.final_frame)
+    depth = (np.stack([f.depth for f in frames]).astype(np.float32) if frames
+             else np.zeros((0, 1, 1), np.float32))
+    return Reference(positions_after=positions, depth_after=depth, diverged=result.diverged)
+
+
+def load_reference(path: Path) -> Reference | None:
+    if not path.exists():
+        return None
+    with np.load(path, allow_pickle=False) as data:
+        diverged = str(data["diverged"]) or None
+        return Reference(data["positions_after"], data["depth_after"], diverged)
+
+
+def save_reference(path: Path, reference: Reference) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
+    os.close(fd)
+    try:
+        np.savez_compressed(tmp, positions_after=reference.positions_after,
+                            depth_after=reference.depth_after,
+                            diverged=np.array(reference.diverged or ""))
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
