@@ -7,6 +7,7 @@ train once and evaluate many times; each resumes or reuses finished work.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 from pathlib import Path
@@ -16,6 +17,16 @@ DEFAULT_CACHE = Path(os.environ.get("FOLD_HARNESS_CACHE", ".cache/fold-harness")
 
 def _splits(text: str) -> tuple[str, ...]:
     return tuple(s.strip() for s in text.split(",") if s.strip())
+
+
+def _json_object(text: str) -> dict:
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise argparse.ArgumentTypeError(f"not JSON: {text!r} ({err.msg})") from err
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(f"expected a JSON object, got {text!r}")
+    return value
 
 
 def _common(parser: argparse.ArgumentParser) -> None:
@@ -37,6 +48,8 @@ def _eval_args(parser: argparse.ArgumentParser) -> None:
                         help="episodes per split (the paper's protocol uses 50)")
     parser.add_argument("--out", type=Path, default=None,
                         help="result directory (default: results/runs/<method>-<task>-<preset>)")
+    parser.add_argument("--method-config", type=_json_object, default={},
+                        help='method options as JSON, e.g. \'{"pick_offset_m": 0.03}\'')
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -92,6 +105,7 @@ def _eval_config(args: argparse.Namespace, checkpoint: str | None):
     return EvalConfig(method=args.method, task=args.task, out=_default_out(args),
                       splits=args.split, episodes=args.episodes, seed=args.seed,
                       sim_preset=args.preset, checkpoint=checkpoint, workers=args.workers,
+                      method_config=args.method_config,
                       cache_dir=args.cache, progress=not args.no_progress)
 
 

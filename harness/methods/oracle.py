@@ -28,16 +28,37 @@ def oracle_world_targets(observation: Observation) -> tuple[np.ndarray, np.ndarr
 
 
 class OraclePolicy(Policy):
+    """The expert; `pick_offset_m` > 0 displaces its pick (and with it the place) in a
+    seeded random horizontal direction, a controlled imperfection for metric checks."""
+
+    def __init__(self, pick_offset_m: float = 0.0, seed: int = 0) -> None:
+        self.pick_offset_m = float(pick_offset_m)
+        self.seed = seed
+        self.rng = np.random.default_rng(seed)
+
+    def reset(self) -> None:
+        self.rng = np.random.default_rng(self.seed)
+
     def act(self, observation: Observation) -> Action:
         pick, place = oracle_world_targets(observation)
+        if self.pick_offset_m > 0.0:
+            angle = self.rng.uniform(0.0, 2.0 * np.pi)
+            offset = self.pick_offset_m * np.array([np.cos(angle), np.sin(angle), 0.0])
+            pick, place = pick + offset, place + offset
         camera = observation.camera
         return Action.single(camera.world_to_pixel(pick), camera.world_to_pixel(place))
+
+    def describe(self) -> dict[str, Any]:
+        return {"policy": "oracle", "config": {"pick_offset_m": self.pick_offset_m}}
 
 
 @register_method("oracle")
 class Oracle(Method):
-    description = "scripted expert (privileged keypoints)"
+    description = "scripted expert (privileged keypoints); config pick_offset_m displaces it"
     privileged = True
 
     def build(self, config: dict[str, Any], seed: int) -> Policy:
-        return OraclePolicy()
+        unknown = set(config) - {"pick_offset_m"}
+        if unknown:
+            raise ValueError(f"unknown oracle config {sorted(unknown)}; valid keys: pick_offset_m")
+        return OraclePolicy(config.get("pick_offset_m", 0.0), seed)
