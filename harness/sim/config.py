@@ -1,0 +1,86 @@
+"""Typed configuration of the PyBullet cloth simulator, with named presets.
+
+Why these numbers: PyBullet's deformable world integrates springs explicitly (only
+damping is implicit), so stiffness is bounded by the timestep (roughly
+k * dt^2 / m_node <= 3.5 with self-collision on); self-collision needs
+2 * collision_margin < edge length; and PyBullet's cloth friction acts weaker than the
+coefficient given (2.0 behaves like mu 0.6-1.0). See /work/shared/reference/NOTES.md §6.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields, replace
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Everything that changes what the cloth simulation computes.
+
+    Two runs with equal configs (and equal meshes, seeds and actions) give bitwise-equal
+    positions in fresh processes; `key()` is a stable identity for caches.
+    """
+
+    # integration
+    timestep: float = 1.0 / 480.0
+    gravity: float = -9.81
+    # cloth material (mass-spring model; the OBJ rest shape defines spring rest lengths)
+    cloth_mass: float = 0.5  # kg for the whole cloth
+    spring_stiffness: float = 100.0
+    spring_damping: float = 0.1
+    spring_bending: float = 0.5
+    self_collision: bool = True
+    collision_margin: float = 0.002  # metres; must stay below half an edge length
+    repulsion: float = 0.5
+    friction: float = 2.0
+    ground_friction: float = 1.0
+    # mesh resolution: vertices along the longer side, passed to make_cloth_mesh
+    vertices_per_side: int = 17
+    # gripper
+    grasp_radius: float = 0.025  # metres around the pick point
+    gripper_speed: float = 0.2  # metres per second along the path (default for PickPlaceParams)
+    place_clearance: float = 0.01  # metres above the surface under the place point at release
+    release_hold_seconds: float = 0.0  # hold still at the place point before release
+    # adaptive settling: stop when the max vertex speed stays below threshold for a window
+    settle_speed: float = 0.05  # m/s
+    settle_window_seconds: float = 0.05
+    settle_check_steps: int = 8  # read positions every this many steps
+    settle_max_seconds: float = 1.0  # cap after a pick-and-place
+    initial_settle_max_seconds: float = 2.0  # cap for the first settle after load_cloth
+    # divergence detection (checked every `divergence_check_steps` steps and on every read)
+    divergence_check_steps: int = 8
+    max_edge_stretch: float = 4.0  # edge length / rest length
+    workspace_half_extent: float = 1.5  # |x|, |y| bound in metres
+    workspace_min_z: float = -0.05
+    workspace_max_z: float = 1.5
+
+    def key(self) -> dict:
+        """Plain-dict form for hashing into cache keys and writing into records."""
+        return asdict(self)
+
+    def replace(self, **changes: object) -> SimConfig:
+        """A copy with some fields changed (unknown names raise a one-line ValueError)."""
+        valid = {f.name for f in fields(self)}
+        bad = sorted(set(changes) - valid)
+        if bad:
+            raise ValueError(f"unknown SimConfig field {bad[0]!r}; valid fields: "
+                             + ", ".join(sorted(valid)))
+        return replace(self, **changes)  # type: ignore[arg-type]
+
+
+PRESETS: dict[str, SimConfig] = {
+    # The documented default: 17 x 17 vertices on a square cloth (~290 on 0.3 m), dt 1/480,
+    # the stable recipe of the PyBullet prototypes, a half-ellipse gripper path.
+    "default": SimConfig(),
+    # Coarse and fast, for tests and CPU smoke runs: 9 x 9 vertices.
+    "tiny": SimConfig(vertices_per_side=9, grasp_radius=0.03, timestep=1.0 / 360.0,
+                      settle_max_seconds=0.6, initial_settle_max_seconds=1.0),
+}
+
+
+def get_preset(name: str) -> SimConfig:
+    """The named preset; a bad name raises a one-line ValueError naming the choices."""
+    try:
+        return PRESETS[name]
+    except KeyError:
+        raise ValueError(f"unknown sim preset {name!r}; valid presets: "
+                         + ", ".join(sorted(PRESETS))) from None

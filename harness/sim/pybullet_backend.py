@@ -1,0 +1,325 @@
+"""The default cloth physics backend: a PyBullet mass-spring soft body on a ground box.
+
+Why it is built this way (measured on PyBullet 3.2.7, see NOTES.md §6 and config.py):
+- the deformable world (RESET_USE_DEFORMABLE_WORLD) with a mass-spring OBJ cloth; gravity
+  is set before `loadSoftBody`; simulation-mesh vertex order equals OBJ vertex order, so
+  mesh vertex indices (keypoints) index `positions()` directly;
+- the ground is a thin box, not GEOM_PLANE: soft bodies float ~0.1 m above a plane shape;
+- a gripper is a collision-free kinematic body that grasped vertices are anchored to; it
+  follows a half-ellipse arc from pick to place (a straight lift / move / lower drags the
+  unmoved cloth along much more);
+- settling is adaptive (stop once the fastest vertex stays slow for a short window) and
+  capped, and every few steps the state is checked for divergence.
+
+Episodes in one process are not bitwise reproducible in PyBullet (NOTES.md §6); run each
+episode through `harness.sim.isolation` where determinism matters.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pybullet as p
+
+from harness.sim.camera import Camera
+from harness.sim.config import SimConfig, get_preset
+from harness.sim.errors import EmptyGraspError, SimulationDiverged
+from harness.sim.mesh import ClothMesh
+from harness.sim.protocol import (
+    GripperMove,
+    PickPlaceParams,
+    PickPlaceReport,
+    RenderedFrame,
+    SimState,
+)
+from harness.sim.pybullet_render import (
+    GROUND_RGBA,
+    metric_depth,
+    projection_matrix,
+    view_matrix,
+    write_texture,
+)
+from harness.sim.trajectory import half_ellipse_path
+
+MAX_GRIPPERS = 2
+_PARK = (0.0, 0.0, 5.0)  # where idle grippers wait (they have no collision shape)
+
+
+class PyBulletClothSim:
+    """ClothSim on PyBullet (DIRECT mode, TinyRenderer); one cloth per simulator."""
+
+    def __init__(self, config: SimConfig | None = None) -> None:
+        self.config = config if config is not None else get_preset("default")
+        self._client = p.connect(p.DIRECT)
+        self._tmp = tempfile.TemporaryDirectory(prefix="fold-harness-sim-")
+        self._mesh: ClothMesh | None = None
+        self._cloth: int | None = None
+        self._edges = np.zeros((0, 2), dtype=np.int64)
+        self._rest_lengths = np.zeros(0)
+        self._steps_since_check = 0
+        self._build_world()
+
+    # ------------------------------------------------------------------ world
+    def _call(self, fn, *args, **kwargs):
+        return fn(*args, physicsClientId=self._client, **kwargs)
+
+    def _build_world(self) -> None:
+        """Reset to an empty deformable world: ground box, gravity, timestep, grippers."""
+        cfg = self.config
+        self._call(p.resetSimulation, p.RESET_USE_DEFORMABLE_WORLD)
+        self._call(p.setGravity, 0.0, 0.0, cfg.gravity)  # before loadSoftBody (NOTES §6)
+        self._call(p.setTimeStep, cfg.timestep)
+        half = [cfg.workspace_half_extent + 1.0] * 2 + [0.05]
+        col = self._call(p.createCollisionShape, p.GEOM_BOX, halfExtents=half)
+        vis = self._call(p.createVisualShape, p.GEOM_BOX, halfExtents=half,
+                         rgbaColor=list(GROUND_RGBA))
+        self._ground = self._call(p.createMultiBody, 0, col, vis, basePosition=[0, 0, -0.05])
+        self._call(p.changeDynamics, self._ground, -1, lateralFriction=cfg.ground_friction)
+        self._grippers = [self._call(p.createMultiBody, 0, -1, -1, basePosition=list(_PARK))
+                          for _ in range(MAX_GRIPPERS)]
+        self._cloth = None
+
+    def load_cloth(self, mesh: ClothMesh, appearance_seed: int = 0) -> None:
+        """Create the cloth from `mesh`; the mesh as given is the springs' rest shape.
+
+        A mesh lying lower than the collision margin is lifted to it (never more), so the
+        cloth does not start inside the ground.
+        """
+        if self._cloth is not None:
+            self._build_world()
+        cfg = self.config
+        lift = max(0.0, cfg.collision_margin - float(mesh.vertices[:, 2].min()))
+        obj = mesh.with_vertices(mesh.vertices + np.array([0.0, 0.0, lift])).write_obj(
+            Path(self._tmp.name) / "cloth.obj")
+        self._cloth = self._call(
+            p.loadSoftBody, str(obj), basePosition=[0, 0, 0], scale=1.0, mass=cfg.cloth_mass,
+            useNeoHookean=0, useMassSpring=1, useBendingSprings=1,
+            springElasticStiffness=cfg.spring_stiffness,
+            springDampingStiffness=cfg.spring_damping, springDampingAllDirections=1,
+            springBendingStiffness=cfg.spring_bending,
+            useSelfCollision=int(cfg.self_collision), collisionMargin=cfg.collision_margin,
+            frictionCoeff=cfg.friction, useFaceContact=1, repulsionStiffness=cfg.repulsion)
+        tex = self._call(p.loadTexture, str(write_texture(appearance_seed, Path(self._tmp.name))))
+        self._call(p.changeVisualShape, self._cloth, -1, textureUniqueId=tex,
+                   rgbaColor=[1, 1, 1, 1])
+        self._mesh = mesh
+        self._edges = mesh.edges()
+        v = mesh.vertices
+        self._rest_lengths = np.linalg.norm(v[self._edges[:, 0]] - v[self._edges[:, 1]], axis=1)
+        n = self._raw_positions().shape[0]
+        if n != mesh.num_vertices:
+            raise RuntimeError(f"PyBullet built {n} vertices from a {mesh.num_vertices}-vertex "
+                               "mesh (duplicate vertices in the OBJ?)")
+
+    @property
+    def mesh(self) -> ClothMesh:
+        if self._mesh is None:
+            raise RuntimeError("no cloth loaded; call load_cloth(mesh) first")
+        return self._mesh
+
+    # ------------------------------------------------------------ state reads
+    def _raw_positions(self) -> np.ndarray:
+        if self._cloth is None:
+            raise RuntimeError("no cloth loaded; call load_cloth(mesh) first")
+        _, verts = self._call(p.getMeshData, self._cloth, -1,
+                              flags=p.MESH_DATA_SIMULATION_MESH)
+        return np.asarray(verts, dtype=np.float64)
+
+    def _check(self, x: np.ndarray) -> None:
+        """Raise SimulationDiverged when the state is no longer physical."""
+        cfg = self.config
+        if not np.all(np.isfinite(x)):
+            bad = int(np.count_nonzero(~np.isfinite(x).all(axis=1)))
+            raise SimulationDiverged("nan", f"{bad} of {len(x)} vertices are not finite")
+        out = ((np.abs(x[:, :2]) > cfg.workspace_half_extent).any(axis=1)
+               | (x[:, 2] < cfg.workspace_min_z) | (x[:, 2] > cfg.workspace_max_z))
+        if out.any():
+            i = int(np.argmax(out))
+            raise SimulationDiverged(
+                "workspace", f"{int(out.sum())} vertices outside the workspace, e.g. vertex "
+                f"{i} at {np.round(x[i], 3).tolist()}")
+        if len(self._edges):
+            lengths = np.linalg.norm(x[self._edges[:, 0]] - x[self._edges[:, 1]], axis=1)
+            ratio = lengths / np.maximum(self._rest_lengths, 1e-9)
+            j = int(np.argmax(ratio))
+            if ratio[j] > cfg.max_edge_stretch:
+                raise SimulationDiverged(
+                    "stretch", f"edge {self._edges[j].tolist()} stretched {ratio[j]:.1f}x its "
+                    f"rest length (limit {cfg.max_edge_stretch})")
+
+    def positions(self) -> np.ndarray:
+        x = self._raw_positions()
+        self._check(x)
+        return x
+
+    def save_state(self) -> SimState:
+        """Positions only: PyBullet exposes no soft-body velocities, so save settled states."""
+        return SimState(positions=self.positions(), extra={"kind": self.mesh.kind})
+
+    def restore_state(self, state: SimState) -> None:
+        """Put the cloth back at saved positions (velocities cannot be set; they are
+        damped away by a short settle)."""
+        x = np.asarray(state.positions, dtype=np.float64)
+        if x.shape != (self.mesh.num_vertices, 3):
+            raise ValueError(f"state has positions of shape {x.shape}; this cloth needs "
+                             f"({self.mesh.num_vertices}, 3)")
+        self._check(x)
+        self._call(p.resetMeshData, self._cloth, flags=p.MESH_DATA_SIMULATION_MESH,
+                   vertices=x.tolist())
+
+    # --------------------------------------------------------------- stepping
+    def _step(self) -> None:
+        self._call(p.stepSimulation)
+        self._steps_since_check += 1
+        if self._steps_since_check >= self.config.divergence_check_steps:
+            self._steps_since_check = 0
+            self._check(self._raw_positions())
+
+    def _settle(self, max_seconds: float) -> tuple[int, bool]:
+        """Step until the fastest vertex stays below `settle_speed` for a window."""
+        cfg = self.config
+        every = max(1, cfg.settle_check_steps)
+        cap = int(np.ceil(max_seconds / cfg.timestep))
+        window = max(1, int(np.ceil(cfg.settle_window_seconds / (every * cfg.timestep))))
+        prev = self.positions()
+        steps, quiet = 0, 0
+        while steps < cap:
+            for _ in range(every):
+                self._step()
+            steps += every
+            x = self.positions()
+            speed = float(np.linalg.norm(x - prev, axis=1).max()) / (every * cfg.timestep)
+            prev = x
+            quiet = quiet + 1 if speed < cfg.settle_speed else 0
+            if quiet >= window:
+                return steps, True
+        return steps, False
+
+    def settle(self, max_seconds: float | None = None) -> int:
+        cap = self.config.initial_settle_max_seconds if max_seconds is None else max_seconds
+        steps, _ = self._settle(cap)
+        return steps
+
+    # ---------------------------------------------------------- pick & place
+    def _grasp(self, x: np.ndarray, pick: np.ndarray, radius: float
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """Vertices a picker descending at `pick` takes, and the picker's centre.
+
+        The picker comes down from above and stops on the top surface under the pick point,
+        then takes every vertex within `radius` (3-D) of its centre.
+        """
+        d_xy = np.linalg.norm(x[:, :2] - pick[:2], axis=1)
+        under = np.flatnonzero(d_xy < radius)
+        if len(under) == 0:
+            return under.astype(np.int64), pick
+        centre = np.array([pick[0], pick[1], x[under, 2].max()])
+        taken = np.flatnonzero(np.linalg.norm(x - centre, axis=1) < radius)
+        return taken.astype(np.int64), centre
+
+    def _place_height(self, x: np.ndarray, place: np.ndarray, exclude: np.ndarray,
+                      radius: float) -> float:
+        """Release height: above the place point's z and the cloth surface under it."""
+        d_xy = np.linalg.norm(x[:, :2] - place[:2], axis=1)
+        near = np.setdiff1d(np.flatnonzero(d_xy < radius), exclude)
+        surface = x[near, 2].max() if len(near) else 0.0
+        return max(float(place[2]), float(surface)) + self.config.place_clearance
+
+    def pick_and_place(self, moves: list[GripperMove],
+                       params: PickPlaceParams) -> PickPlaceReport:
+        if not 1 <= len(moves) <= MAX_GRIPPERS:
+            raise ValueError(f"pick_and_place takes 1 or {MAX_GRIPPERS} gripper moves, "
+                             f"got {len(moves)}")
+        cfg = self.config
+        radius = params.grasp_radius if params.grasp_radius is not None else cfg.grasp_radius
+        speed = getattr(params, "speed", None) or cfg.gripper_speed
+        x = self.positions()
+        grasps, centres = [], []
+        for move in moves:
+            idx, centre = self._grasp(x, np.asarray(move.pick, dtype=np.float64), radius)
+            if len(idx) == 0 and params.require_grasp:
+                nearest = float(np.linalg.norm(x[:, :2] - np.asarray(move.pick[:2]), axis=1).min())
+                raise EmptyGraspError(
+                    f"pick point {tuple(round(c, 3) for c in move.pick)} grasped no vertex: the "
+                    f"nearest is {nearest:.3f} m away (grasp radius {radius:.3f} m)")
+            grasps.append(idx)
+            centres.append(centre)
+        if len(grasps) == 2 and len(grasps[0]) and len(grasps[1]):
+            grasps = _split_shared(x, grasps, centres)
+        active = [i for i, g in enumerate(grasps) if len(g)]
+        if not active:
+            return PickPlaceReport(grasped_vertices=tuple(grasps), move_steps=0,
+                                   settle_steps=0, settled=True)
+        paths = []
+        for i in active:
+            place = np.asarray(moves[i].place, dtype=np.float64)
+            z = self._place_height(x, place, grasps[i], radius)
+            paths.append(half_ellipse_path(centres[i], np.array([place[0], place[1], z]),
+                                           params.lift_height))
+        length = max(path.length for path in paths)
+        n_steps = max(1, int(np.ceil(length / speed / cfg.timestep)))
+        anchors = []
+        try:
+            for slot, i in enumerate(active):
+                body = self._grippers[slot]
+                self._call(p.resetBasePositionAndOrientation, body, centres[i].tolist(),
+                           [0, 0, 0, 1])
+                anchors += [self._call(p.createSoftBodyAnchor, self._cloth, int(v), body, -1)
+                            for v in grasps[i]]
+            for s in range(1, n_steps + 1):
+                for slot, path in enumerate(paths):
+                    self._call(p.resetBasePositionAndOrientation, self._grippers[slot],
+                               path.at(s / n_steps).tolist(), [0, 0, 0, 1])
+                self._step()
+            for _ in range(round(cfg.release_hold_seconds / cfg.timestep)):
+                self._step()
+        finally:
+            for a in anchors:
+                self._call(p.removeConstraint, a)
+            for body in self._grippers:
+                self._call(p.resetBasePositionAndOrientation, body, list(_PARK), [0, 0, 0, 1])
+        settle_steps, settled = self._settle(cfg.settle_max_seconds)
+        return PickPlaceReport(grasped_vertices=tuple(grasps), move_steps=n_steps,
+                               settle_steps=settle_steps, settled=settled)
+
+    # -------------------------------------------------------------- rendering
+    def render(self, camera: Camera) -> RenderedFrame:
+        """RGB, metric depth and cloth mask from TinyRenderer, consistent with `camera`."""
+        w, h, rgba, depth, seg = self._call(
+            p.getCameraImage, camera.width, camera.height, viewMatrix=view_matrix(camera),
+            projectionMatrix=projection_matrix(camera), renderer=p.ER_TINY_RENDERER,
+            )
+        rgba = np.asarray(rgba, dtype=np.uint8).reshape(h, w, 4)
+        depth = metric_depth(np.asarray(depth).reshape(h, w), camera)
+        seg = np.asarray(seg).reshape(h, w)
+        mask = (seg & ((1 << 24) - 1)) == self._cloth if self._cloth is not None else seg < -1
+        return RenderedFrame(rgb=np.ascontiguousarray(rgba[..., :3]), depth=depth,
+                             mask=np.asarray(mask, dtype=bool))
+
+    def close(self) -> None:
+        if self._client is not None and self._client >= 0:
+            with contextlib.suppress(p.error):
+                p.disconnect(physicsClientId=self._client)
+            self._client = -1
+        self._tmp.cleanup()
+
+    def __enter__(self) -> PyBulletClothSim:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _split_shared(x: np.ndarray, grasps: list[np.ndarray], centres: list[np.ndarray]
+                  ) -> list[np.ndarray]:
+    """A vertex within reach of both grippers goes to the nearer one (one anchor each)."""
+    shared = np.intersect1d(grasps[0], grasps[1])
+    if len(shared) == 0:
+        return grasps
+    d0 = np.linalg.norm(x[shared] - centres[0], axis=1)
+    d1 = np.linalg.norm(x[shared] - centres[1], axis=1)
+    to_second = shared[d1 < d0]
+    to_first = shared[d1 >= d0]
+    return [np.setdiff1d(grasps[0], to_second), np.setdiff1d(grasps[1], to_first)]
