@@ -1,0 +1,36 @@
+"""What is evaluated: the task registry, episode plans, splits and instruction language.
+
+Pure data and logic (stdlib only): no physics, no torch, nothing from `harness`.
+
+    from tasks import get_task, list_tasks, SPLITS
+    plan = get_task("corner").plan("ut", seed=3)   # -> tasks.plan.EpisodePlan
+
+Importing the package registers the five built-in unimanual tasks (tasks.unimanual).
+"""
+
+from tasks import unimanual as _unimanual  # noqa: F401  (registers the built-in tasks)
+from tasks.plan import ClothSetup, EpisodePlan, StepPlan
+from tasks.registry import (
+    SPLITS,
+    TEST_SPLITS,
+    Task,
+    get_task,
+    list_tasks,
+    register_task,
+    stream_seed,
+    validate_split,
+)
+
+__all__ = [
+    "SPLITS",
+    "TEST_SPLITS",
+    "ClothSetup",
+    "EpisodePlan",
+    "StepPlan",
+    "Task",
+    "get_task",
+    "list_tasks",
+    "register_task",
+    "stream_seed",
+    "validate_split",
+]

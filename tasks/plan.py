@@ -39,10 +39,15 @@ class StepPlan:
     gamma: float
     lift_height_m: float
     speed_scale: float  # relative to the simulator's default speed (protocol speed / 0.005)
-    method_acts: bool  # False: the oracle performs this step (not under test in this split)
+    # False: the oracle performs this step (not under test in this split). In `train` the
+    # oracle performs every step and True marks the steps kept as demonstrations.
+    method_acts: bool
     subtask: str  # e.g. "top_left", "left", "right_sleeve"
     seen_template: bool  # the instruction's template is a seen one
     primitive: str = "single"  # the protocol's label ("single" / "multi"); both are one pick
+    # The step belongs to a held-out sub-task (Deng's `unseen_flags`): never a training
+    # demonstration; performed by the oracle in si/usi and by the method in ut.
+    unseen_subtask: bool = False
 
 
 @dataclass(frozen=True)
@@ -56,3 +61,7 @@ class EpisodePlan:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+    def method_steps(self) -> tuple[StepPlan, ...]:
+        """The steps the method performs (in `train`: the steps kept as demonstrations)."""
+        return tuple(s for s in self.steps if s.method_acts)

@@ -1,0 +1,73 @@
+"""Randomised initial cloth configurations (the `ClothSetup` of a plan).
+
+Ranges follow Deng et al.'s demo generation (NOTES.md section 1) where they are known:
+
+* square: side U(0.28, 0.375) m (45-60 SoftGym particles of 6.25 mm), rotation U(0, 40) deg;
+* rectangle: long side U(0.28, 0.375) m along the canonical x axis (width), short side
+  = long * U(0.7, 0.9) along y (height), rotation U(-80, 80) deg. Width is the long side so
+  that the unrotated rectangle is landscape in the image: Half's first fold (top corners
+  0/2 onto bottom corners 6/8) then halves the short side along a long crease, and its last
+  fold (midpoint 3 onto 5) halves the long side of the folded strip;
+* garments: rotation U(-40, 40) deg. Sizes are ours (Deng's come from CLOTH3D meshes):
+  T-shirt width U(0.45, 0.55) m sleeve tip to sleeve tip, height = width * U(0.8, 0.9);
+  trousers width U(0.35, 0.45) m across the waist-and-legs silhouette, height U(0.5, 0.6) m;
+* all kinds: planar shift of the centre U(-0.02, 0.02) m per axis.
+
+Draw order is fixed (size, rotation, shift x, shift y, appearance) because it is part of what
+makes a seed reproduce the same episode.
+"""
+
+from __future__ import annotations
+
+import random
+
+from tasks.plan import ClothSetup
+from tasks.registry import appearance_seed
+
+CLOTH_KINDS: tuple[str, ...] = ("square", "rectangle", "tshirt", "trousers")
+
+SQUARE_SIDE_M = (0.28, 0.375)
+RECTANGLE_LONG_SIDE_M = (0.28, 0.375)
+RECTANGLE_RATIO = (0.7, 0.9)
+TSHIRT_WIDTH_M = (0.45, 0.55)
+TSHIRT_HEIGHT_RATIO = (0.8, 0.9)
+TROUSERS_WIDTH_M = (0.35, 0.45)
+TROUSERS_HEIGHT_M = (0.5, 0.6)
+SHIFT_M = 0.02
+
+ROTATION_RANGE_DEG: dict[str, tuple[float, float]] = {
+    "square": (0.0, 40.0),
+    "rectangle": (-80.0, 80.0),
+    "tshirt": (-40.0, 40.0),
+    "trousers": (-40.0, 40.0),
+}
+
+
+def _size(rng: random.Random, kind: str) -> tuple[float, float]:
+    if kind == "square":
+        side = rng.uniform(*SQUARE_SIDE_M)
+        return side, side
+    if kind == "rectangle":
+        long = rng.uniform(*RECTANGLE_LONG_SIDE_M)
+        return long, long * rng.uniform(*RECTANGLE_RATIO)
+    if kind == "tshirt":
+        width = rng.uniform(*TSHIRT_WIDTH_M)
+        return width, width * rng.uniform(*TSHIRT_HEIGHT_RATIO)
+    if kind == "trousers":
+        return rng.uniform(*TROUSERS_WIDTH_M), rng.uniform(*TROUSERS_HEIGHT_M)
+    raise ValueError(f"unknown cloth kind {kind!r}; valid kinds: {', '.join(CLOTH_KINDS)}")
+
+
+def draw_cloth(rng: random.Random, kind: str, split: str) -> ClothSetup:
+    """One initial configuration of `kind`, drawn from the episode stream `rng`."""
+    width, height = _size(rng, kind)
+    rotation = rng.uniform(*ROTATION_RANGE_DEG[kind])
+    shift = (rng.uniform(-SHIFT_M, SHIFT_M), rng.uniform(-SHIFT_M, SHIFT_M))
+    return ClothSetup(
+        kind=kind,
+        width_m=width,
+        height_m=height,
+        rotation_deg=rotation,
+        shift_m=shift,
+        appearance_seed=appearance_seed(split, rng.randrange(2**30)),
+    )
