@@ -6,12 +6,14 @@ Public API:
     ClothSim, GripperMove, PickPlaceParams, PickPlaceReport, RenderedFrame, SimState
     SimulationError, SimulationDiverged, EmptyGraspError
     run_isolated, isolated_map              one fresh process per episode (determinism)
-    settled_initial_state, InitialStateSpec cached settled starting cloths
+    InitialStateSpec, settled_initial_state, initial_cloth   cached settled starting cloths
 """
 
 from harness.sim.camera import Camera
 from harness.sim.config import PRESETS, SimConfig, get_preset
 from harness.sim.errors import EmptyGraspError, SimulationDiverged, SimulationError
+from harness.sim.initial_states import InitialStateSpec, initial_cloth, settled_initial_state
+from harness.sim.isolation import isolated_map, run_isolated
 from harness.sim.mesh import ClothMesh, placed
 from harness.sim.protocol import (
     ClothSim,
@@ -30,6 +32,7 @@ __all__ = [
     "ClothSim",
     "EmptyGraspError",
     "GripperMove",
+    "InitialStateSpec",
     "PickPlaceParams",
     "PickPlaceReport",
     "PyBulletClothSim",
@@ -39,5 +42,9 @@ __all__ = [
     "SimulationDiverged",
     "SimulationError",
     "get_preset",
+    "initial_cloth",
+    "isolated_map",
     "placed",
+    "run_isolated",
+    "settled_initial_state",
 ]

@@ -18,6 +18,9 @@ class SimulationDiverged(SimulationError):
         self.cause = cause
         self.detail = detail
 
+    def __reduce__(self):  # pickle by (cause, detail), so it crosses process boundaries
+        return (type(self), (self.cause, self.detail))
+
 
 class EmptyGraspError(SimulationError):
     """A pick point grasped no vertex (only raised when the caller requires a grasp)."""
