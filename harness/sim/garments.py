@@ -1,19 +1,48 @@
 """Procedural cloth meshes with named keypoints and NOCS coordinates.
 
-(Placeholder with the grid only; garments follow.)
+Two families share one entry point, `make_cloth_mesh`:
+
+- "square" / "rectangle": a regular grid (3x3 keypoint grid, `row*3+col`, 0 = top-left);
+- "tshirt" / "trousers" / "skirt" / "top": a 2D outline from `outlines.py`, scaled to
+  (width, height), resampled to the target edge length and triangulated by Triangle into
+  well-shaped triangles (min angle 30 deg away from sharp outline corners). 8 keypoints per
+  garment; their numbering, and why, is documented in `harness.sim.outlines`.
+
+`vertices_per_side` means the same for both families: the target edge length is
+max(width, height) / (vertices_per_side - 1), so a garment and a grid cloth of the same
+extent and resolution have comparable edge lengths (and so comparable physics time steps
+and costs). Output is deterministic: the same arguments give identical arrays, because
+Triangle is deterministic given the same input and we feed it the same input.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import triangle
 
 from harness.sim.mesh import ClothMesh
+from harness.sim.outlines import GARMENT_OUTLINES, Outline
 
 GRID_KEYPOINT_NAMES = (
     "top_left", "top_middle", "top_right",
     "middle_left", "centre", "middle_right",
     "bottom_left", "bottom_middle", "bottom_right",
 )
+GRID_KINDS: tuple[str, ...] = ("square", "rectangle")
+GARMENT_KINDS: tuple[str, ...] = tuple(GARMENT_OUTLINES)
+CLOTH_KINDS: tuple[str, ...] = GRID_KINDS + GARMENT_KINDS
+
+MIN_ANGLE_DEG = 30.0
+# Triangle's max area, relative to an equilateral triangle of the target edge length:
+# quality refinement leaves most triangles well below the cap, so a cap a little above the
+# equilateral area gives edge lengths near the target.
+_AREA_FACTOR = 1.2
+_MAX_TURN_DEG = 20.0
+
+
+def cloth_kinds() -> tuple[str, ...]:
+    """All kinds `make_cloth_mesh` builds (grid cloths first, then garments)."""
+    return CLOTH_KINDS
 
 
 def grid_mesh(kind: str, width: float, height: float, vertices_per_side: int) -> ClothMesh:
@@ -25,8 +54,8 @@ def grid_mesh(kind: str, width: float, height: float, vertices_per_side: int) ->
     long_side = max(width, height)
     n_long = vertices_per_side | 1
     spacing = long_side / (n_long - 1)
-    nx = max(3, int(round(width / spacing)) + 1) | 1
-    ny = max(3, int(round(height / spacing)) + 1) | 1
+    nx = max(3, int(np.rint(width / spacing)) + 1) | 1
+    ny = max(3, int(np.rint(height / spacing)) + 1) | 1
     xs = np.linspace(-width / 2, width / 2, nx)
     ys = np.linspace(height / 2, -height / 2, ny)
     gx, gy = np.meshgrid(xs, ys)
@@ -48,8 +77,119 @@ def grid_mesh(kind: str, width: float, height: float, vertices_per_side: int) ->
                      metadata={"grid_shape": (ny, nx), "spacing": spacing})
 
 
+def scaled_outline(kind: str, width: float, height: float) -> tuple[np.ndarray, np.ndarray]:
+    """The exact (unresampled) outline polygon (P, 2) and keypoints (8, 2) in metres."""
+    outline = _outline(kind)
+    scale = np.array([width, height])
+    return outline.points * scale, outline.keypoints * scale
+
+
+def resample_outline(points: np.ndarray, fixed: np.ndarray, edge_length: float) -> np.ndarray:
+    """The closed polygon resampled so its edges are close to `edge_length`.
+
+    Fixed vertices (corners, keypoints) are kept exactly; between two consecutive fixed
+    vertices the polyline is cut into round(length / edge_length) equal arc-length pieces
+    (at least 1, and on a curve at least one per `_MAX_TURN_DEG` of turning, so that a
+    coarse mesh keeps its neckline's shape and area). Without this, Triangle would keep
+    every curve sample and every long straight edge as given, leaving boundary edges far
+    from the interior's size.
+    """
+    anchors = np.flatnonzero(fixed)
+    if anchors.size == 0:
+        raise ValueError("an outline needs at least one fixed vertex")
+    n = len(points)
+    out: list[np.ndarray] = []
+    for k, start in enumerate(anchors):
+        stop = anchors[(k + 1) % anchors.size]
+        span = (stop - start) % n or n
+        chain = points[(start + np.arange(span + 1)) % n]
+        seg = np.linalg.norm(np.diff(chain, axis=0), axis=1)
+        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        pieces = max(1, _curve_pieces(chain), int(np.rint(cum[-1] / edge_length)))
+        s = np.linspace(0.0, cum[-1], pieces + 1)[:-1]
+        out.append(np.stack([np.interp(s, cum, chain[:, 0]), np.interp(s, cum, chain[:, 1])], 1))
+        out[-1][0] = chain[0]  # exactly the fixed vertex, not an interpolation of it
+    return np.concatenate(out, axis=0)
+
+
+def garment_mesh(kind: str, width: float, height: float, vertices_per_side: int) -> ClothMesh:
+    """A triangulated garment of extent (width, height); see the module docstring."""
+    outline = _outline(kind)
+    if vertices_per_side < 3:
+        raise ValueError(f"vertices_per_side must be >= 3, got {vertices_per_side}")
+    if not (width > 0 and height > 0):
+        raise ValueError(f"garment size must be positive, got {width} x {height}")
+    scale = np.array([width, height])
+    edge = max(width, height) / (vertices_per_side - 1)
+    boundary = resample_outline(outline.points * scale, outline.fixed, edge)
+    keypoints_xy = outline.keypoints * scale
+    interior = np.array([p for p in keypoints_xy
+                         if not np.any(np.all(np.isclose(boundary, p, atol=1e-12), axis=1))])
+    nb = len(boundary)
+    segments = np.stack([np.arange(nb), (np.arange(nb) + 1) % nb], axis=1)
+    pslg = {"vertices": boundary if interior.size == 0 else np.vstack([boundary, interior]),
+            "segments": segments}
+    max_area = _AREA_FACTOR * np.sqrt(3.0) / 4.0 * edge**2
+    # p: polygon (PSLG); q: min angle; a: max area; Q: quiet. Boundary segments may still
+    # be split where quality needs it (forbidding that, flag Y, left 15-20 deg angles
+    # beside short neckline edges); input vertices, keypoints included, are always kept.
+    result = triangle.triangulate(pslg, f"pq{MIN_ANGLE_DEG:g}a{max_area:.12g}Q")
+    xy = np.asarray(result["vertices"], dtype=np.float64)
+    faces = np.asarray(result["triangles"], dtype=np.int64)
+    faces = _counter_clockwise(xy, faces)
+    keypoints = np.array([_vertex_at(xy, p) for p in keypoints_xy], dtype=np.int64)
+    vertices = np.column_stack([xy, np.zeros(len(xy))])
+    uv = xy / scale + 0.5
+    nocs = np.column_stack([uv, np.full(len(xy), 0.5)])
+    return ClothMesh(kind=kind, vertices=vertices, faces=faces, keypoints=keypoints,
+                     keypoint_names=outline.keypoint_names, nocs=nocs, uvs=uv.copy(),
+                     metadata={"edge_length": edge, "num_boundary_vertices": nb,
+                               "min_angle_deg": MIN_ANGLE_DEG})
+
+
 def make_cloth_mesh(kind: str, width: float, height: float, vertices_per_side: int) -> ClothMesh:
-    """The canonical mesh of a cloth kind (flat, centred, z = 0)."""
-    if kind in ("square", "rectangle"):
+    """The canonical mesh of a cloth kind (flat, centred, z = 0), one of `CLOTH_KINDS`."""
+    if kind in GRID_KINDS:
         return grid_mesh(kind, width, height, vertices_per_side)
-    raise ValueError(f"unknown cloth kind {kind!r}; valid kinds: rectangle, square")
+    if kind in GARMENT_KINDS:
+        return garment_mesh(kind, width, height, vertices_per_side)
+    raise ValueError(f"unknown cloth kind {kind!r}; valid kinds: {', '.join(CLOTH_KINDS)}")
+
+
+def _outline(kind: str) -> Outline:
+    try:
+        factory = GARMENT_OUTLINES[kind]
+    except KeyError:
+        raise ValueError(
+            f"unknown garment kind {kind!r}; valid kinds: {', '.join(GARMENT_KINDS)}"
+        ) from None
+    return factory()
+
+
+def _curve_pieces(chain: np.ndarray) -> int:
+    """Pieces needed so no resampled edge turns more than `_MAX_TURN_DEG` along the curve."""
+    d = np.diff(chain, axis=0)
+    if len(d) < 2:
+        return 1
+    heading = np.arctan2(d[:, 1], d[:, 0])
+    turn = np.abs((np.diff(heading) + np.pi) % (2 * np.pi) - np.pi).sum()
+    return int(np.ceil(turn / np.deg2rad(_MAX_TURN_DEG) - 1e-9))
+
+
+def _counter_clockwise(xy: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Faces reordered where needed so that every triangle is counter-clockwise from +z."""
+    a, b, c = xy[faces[:, 0]], xy[faces[:, 1]], xy[faces[:, 2]]
+    cross = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+    out = faces.copy()
+    flip = cross < 0
+    out[flip] = out[flip][:, [0, 2, 1]]
+    return out
+
+
+def _vertex_at(xy: np.ndarray, point: np.ndarray) -> int:
+    """Index of the mesh vertex at `point` (keypoints are input vertices, so exact)."""
+    d = np.linalg.norm(xy - point, axis=1)
+    i = int(np.argmin(d))
+    if d[i] > 1e-9:
+        raise RuntimeError(f"keypoint {point} is not a mesh vertex (nearest {d[i]:.3g} m)")
+    return i
