@@ -167,8 +167,7 @@ class PyBulletClothSim:
             raise ValueError(f"state has positions of shape {x.shape}; this cloth needs "
                              f"({self.mesh.num_vertices}, 3)")
         self._check(x)
-        self._call(p.resetMeshData, self._cloth, flags=p.MESH_DATA_SIMULATION_MESH,
-                   vertices=x.tolist())
+        self._call(p.resetMeshData, self._cloth, vertices=x.tolist())
 
     # --------------------------------------------------------------- stepping
     def _step(self) -> None:

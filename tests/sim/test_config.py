@@ -1,0 +1,25 @@
+import pytest
+
+from harness.sim.config import PRESETS, SimConfig, get_preset
+
+
+def test_presets_are_frozen_sim_configs():
+    assert {"default", "tiny"} <= set(PRESETS)
+    for cfg in PRESETS.values():
+        assert isinstance(cfg, SimConfig)
+        with pytest.raises(AttributeError):
+            cfg.timestep = 1.0  # type: ignore[misc]
+    assert 15 <= get_preset("default").vertices_per_side <= 20
+    assert get_preset("tiny").vertices_per_side < get_preset("default").vertices_per_side
+
+
+def test_unknown_preset_names_the_choices():
+    with pytest.raises(ValueError, match=r"'huge'.*default.*tiny") as info:
+        get_preset("huge")
+    assert "\n" not in str(info.value)
+
+
+def test_replace_rejects_unknown_fields():
+    assert get_preset("tiny").replace(timestep=0.001).timestep == 0.001
+    with pytest.raises(ValueError, match="stifness"):
+        get_preset("tiny").replace(stifness=3.0)
