@@ -294,6 +294,10 @@ class TshirtFold(UnimanualTask):
 
     cloth_kind = "tshirt"
 
+    @staticmethod
+    def _subtask_name(t: str | list[str]) -> str:
+        return f"{t}_sleeve"  # the protocol's "left" / "right" name sleeves
+
     def draw_steps(self, rng: random.Random, split: str, cloth: ClothSetup) -> list[StepDraft]:
         self._check_canonical_frame(cloth)
         unseen = set(self.protocol["unseen_tasks"])
