@@ -55,7 +55,7 @@ class EpisodePlan:
     task: str
     split: str  # "train" | "si" | "usi" | "ut"
     seed: int
-    subtask: str
+    subtask: str  # sub-tasks of the method's steps, "+"-joined in step order (ut: held-out)
     cloth: ClothSetup
     steps: tuple[StepPlan, ...]
 

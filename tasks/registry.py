@@ -33,6 +33,8 @@ class Task(Protocol):
 
     def plan(self, split: str, seed: int) -> EpisodePlan: ...
 
+    def describe(self) -> dict: ...
+
 
 T = TypeVar("T")
 

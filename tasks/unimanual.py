@@ -87,9 +87,10 @@ class UnimanualTask:
 
     name: str
     cloth_kind: str
+    protocol_key: str = ""  # defaults to PROTOCOL_KEYS[name]; set it to reuse an entry
 
     def __init__(self) -> None:
-        self.protocol_key = PROTOCOL_KEYS[self.name]
+        self.protocol_key = self.protocol_key or PROTOCOL_KEYS[self.name]
         self.protocol: dict[str, Any] = task_protocol(self.protocol_key)
         self.templates: dict[str, TemplateSet] = template_sets(self.protocol_key)
         self.gammas: tuple[float, ...] = tuple(float(g) for g in self.protocol["gammas"])
