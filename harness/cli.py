@@ -91,8 +91,10 @@ def cmd_list() -> None:
 
     print("tasks:")
     for name in list_tasks():
-        task = get_task(name)
-        print(f"  {name:10s} {task.describe()}")
+        info = get_task(name).describe()
+        print(f"  {name:10s} {info['cloth']:10s} {info['steps']} steps; "
+              f"seen sub-tasks: {', '.join(info['seen_subtasks'])}; "
+              f"unseen: {', '.join(info['unseen_subtasks'])}")
     print("splits: " + ", ".join(SPLITS))
     print("methods:")
     for name in list_methods():
