@@ -85,9 +85,8 @@ def _default_out(args: argparse.Namespace) -> Path:
 
 
 def cmd_list() -> None:
-    from tasks.registry import SPLITS, get_task, list_tasks
-
     from harness.methods.registry import get_method, list_methods
+    from tasks.registry import SPLITS, get_task, list_tasks
 
     print("tasks:")
     for name in list_tasks():

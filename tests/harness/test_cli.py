@@ -1,0 +1,95 @@
+"""The command line: listing, one-line errors, resuming a killed run, plugins."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from harness.cli import main
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _harness(*args: str, env: dict | None = None, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "harness.cli", *args], capture_output=True,
+                          text=True, env=env, **kw)
+
+
+def test_list_names_tasks_splits_methods(capsys):
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    for name in ("corner", "triangle", "half", "tshirt", "trousers", "si", "usi", "ut",
+                 "oracle", "random"):
+        assert name in out
+
+
+@pytest.mark.parametrize(("args", "bad", "valid"), [
+    (["--task", "towel", "--method", "oracle"], "'towel'", "corner"),
+    (["--task", "corner", "--method", "magic"], "'magic'", "oracle"),
+    (["--task", "corner", "--method", "oracle", "--split", "si,xx"], "'xx'", "usi"),
+    (["--task", "corner", "--method", "oracle", "--preset", "huge"], "'huge'", "tiny"),
+])
+def test_bad_names_give_one_line_errors(args, bad, valid, tmp_path, capsys):
+    assert main(["eval", *args, "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert bad in err and valid in err
+
+
+def _eval_cmd(out: Path, cache: Path) -> list[str]:
+    return ["eval", "--method", "oracle", "--task", "triangle", "--split", "si",
+            "--episodes", "3", "--preset", "tiny", "--out", str(out), "--cache", str(cache),
+            "--no-progress"]
+
+
+def test_killed_run_resumes_without_redoing_episodes(tmp_path, shared_cache):
+    out = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-m", "harness.cli", *_eval_cmd(out, shared_cache)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    records = out / "records.jsonl"
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and proc.poll() is None:
+        if records.exists() and records.read_text().count("\n") >= 1:
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    before = records.read_text().splitlines()
+    assert 1 <= len(before) < 3, "the run should have been killed midway"
+    assert not (out / "summary.json").exists()
+
+    assert _harness(*_eval_cmd(out, shared_cache)).returncode == 0
+    after = records.read_text().splitlines()
+    assert after[: len(before)] == before  # finished episodes kept, not redone
+    assert len(after) == 3
+    assert sorted(json.loads(line)["episode"] for line in after) == [0, 1, 2]
+
+    fresh = tmp_path / "uninterrupted"
+    assert _harness(*_eval_cmd(fresh, shared_cache)).returncode == 0
+    assert (out / "summary.json").read_text() == (fresh / "summary.json").read_text()
+
+
+def test_plugin_package_is_listed_and_evaluated(tmp_path, shared_cache):
+    target = tmp_path / "site"
+    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps",
+                    "--no-build-isolation", "--target", str(target),
+                    str(REPO / "tests" / "plugin_package")], check=True, capture_output=True)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(target), os.environ.get(
+        "PYTHONPATH", "")])}
+    listed = _harness("list", env=env)
+    assert listed.returncode == 0 and "centre" in listed.stdout, listed.stderr
+    run = _harness("eval", "--method", "centre", "--task", "corner", "--split", "ut",
+                   "--episodes", "1", "--preset", "tiny", "--out", str(tmp_path / "plugin"),
+                   "--cache", str(shared_cache), "--no-progress", env=env)
+    assert run.returncode == 0, run.stderr
+    summary = json.loads((tmp_path / "plugin" / "summary.json").read_text())
+    assert summary["method"] == "centre"
+    assert summary["splits"]["ut"]["steps"] == 1
