@@ -73,7 +73,8 @@ def corner_fold(mesh: ClothMesh):
 FOLDS: dict[str, Fold] = {"half": half_fold, "triangle": triangle_fold, "corner": corner_fold}
 
 
-def run_fold(config: SimConfig, fold: Fold, side: float) -> tuple[float, float, int, dict]:
+def run_fold(config: SimConfig, fold: Fold, side: float, lift_height: float = 0.1
+             ) -> tuple[float, float, int, dict]:
     """(seconds for the action, mean error of moved vertices, steps, report info)."""
     mesh = make_cloth_mesh("square", side, side, config.vertices_per_side)
     with PyBulletClothSim(config) as sim:
@@ -82,7 +83,8 @@ def run_fold(config: SimConfig, fold: Fold, side: float) -> tuple[float, float, 
         flat = sim.positions()
         moves, moved, target = fold(mesh.with_vertices(flat))
         t0 = time.perf_counter()
-        report = sim.pick_and_place(moves, PickPlaceParams(lift_height=0.1))
+        report = sim.pick_and_place(moves, PickPlaceParams(lift_height=lift_height,
+                                                           speed=config.gripper_speed))
         seconds = time.perf_counter() - t0
         x = sim.positions()
     err = float(np.linalg.norm(x[moved, :2] - target[:, :2], axis=1).mean())

@@ -21,7 +21,7 @@ class SimConfig:
     """
 
     # integration
-    timestep: float = 1.0 / 480.0
+    timestep: float = 1.0 / 360.0  # 1/480 folds no better at 17 x 17 and costs 33 % more
     gravity: float = -9.81
     # cloth material (mass-spring model; the OBJ rest shape defines spring rest lengths)
     cloth_mass: float = 0.5  # kg for the whole cloth
@@ -36,8 +36,9 @@ class SimConfig:
     # mesh resolution: vertices along the longer side, passed to make_cloth_mesh
     vertices_per_side: int = 17
     # gripper
-    grasp_radius: float = 0.025  # metres around the pick point
+    grasp_radius: float = 0.03  # metres around the pick point (takes >= 3 vertices)
     gripper_speed: float = 0.2  # metres per second along the path (default for PickPlaceParams)
+    turn_grasp: bool = True  # turn the grasped patch over along the arc (see trajectory.py)
     place_clearance: float = 0.01  # metres above the surface under the place point at release
     release_hold_seconds: float = 0.0  # hold still at the place point before release
     # adaptive settling: stop when the max vertex speed stays below threshold for a window
@@ -68,12 +69,14 @@ class SimConfig:
 
 
 PRESETS: dict[str, SimConfig] = {
-    # The documented default: 17 x 17 vertices on a square cloth (~290 on 0.3 m), dt 1/480,
-    # the stable recipe of the PyBullet prototypes, a half-ellipse gripper path.
+    # The documented default: 17 vertices along the longer side (289 on a square), dt 1/360,
+    # the prototypes' stable material (k 100, damping 0.1, bending 0.5, margin 2 mm,
+    # repulsion 0.5, friction 2.0), a half-ellipse gripper path at 0.2 m/s; ~3-4 s per
+    # pick-and-place on one core (benchmarks/sim_speed.py).
     "default": SimConfig(),
     # Coarse and fast, for tests and CPU smoke runs: 9 x 9 vertices.
-    "tiny": SimConfig(vertices_per_side=9, grasp_radius=0.03, timestep=1.0 / 360.0,
-                      settle_max_seconds=0.6, initial_settle_max_seconds=1.0),
+    "tiny": SimConfig(vertices_per_side=9, grasp_radius=0.04, settle_max_seconds=0.6,
+                      initial_settle_max_seconds=1.0),
 }
 
 

@@ -269,8 +269,10 @@ class PyBulletClothSim:
                             for v in grasps[i]]
             for s in range(1, n_steps + 1):
                 for slot, path in enumerate(paths):
+                    turn = path.angle_at(s / n_steps) if cfg.turn_grasp else 0.0
+                    quat = p.getQuaternionFromAxisAngle(path.flip_axis.tolist(), turn)
                     self._call(p.resetBasePositionAndOrientation, self._grippers[slot],
-                               path.at(s / n_steps).tolist(), [0, 0, 0, 1])
+                               path.at(s / n_steps).tolist(), quat)
                 self._step()
             for _ in range(round(cfg.release_hold_seconds / cfg.timestep)):
                 self._step()

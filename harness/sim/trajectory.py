@@ -3,6 +3,11 @@
 Why an arc: lifting straight up, moving across at height and lowering drags the unmoved
 part of the cloth; a half-ellipse over the fold line lays the grasped part down the way a
 person folds (NOTES.md §6: markedly better folds in every simulator tried).
+
+The grasped patch turns over with the fold (by the angle of the hand seen from the chord's
+midpoint, about the horizontal axis across the chord): a pinched corner pivots in the hand,
+and holding a multi-vertex patch rigidly level lands its vertices unmirrored, a spacing or
+two off their fold targets (measured: corner-to-centre 2.5 cm -> 0.07 cm).
 """
 
 from __future__ import annotations
@@ -20,6 +25,8 @@ class Path:
 
     points: np.ndarray  # (M, 3)
     cumulative: np.ndarray  # (M,)
+    flip_axis: np.ndarray  # (3,) unit horizontal axis the grasped patch turns about
+    angles: np.ndarray  # (M,) turn of the grasped patch at each point, 0 -> pi
 
     @property
     def length(self) -> float:
@@ -30,6 +37,13 @@ class Path:
             return self.points[-1].copy()
         target = float(np.clip(s, 0.0, 1.0)) * self.length
         return np.array([np.interp(target, self.cumulative, self.points[:, k]) for k in range(3)])
+
+    def angle_at(self, s: float) -> float:
+        """How far the grasped patch has turned over (radians) at arc-length fraction s."""
+        if self.length <= 0.0:
+            return 0.0
+        return float(np.interp(float(np.clip(s, 0.0, 1.0)) * self.length, self.cumulative,
+                               self.angles))
 
 
 def half_ellipse_path(start: np.ndarray, end: np.ndarray, lift_height: float) -> Path:
@@ -42,4 +56,14 @@ def half_ellipse_path(start: np.ndarray, end: np.ndarray, lift_height: float) ->
     points = start + np.outer(blend, end - start)
     points[:, 2] += lift_height * np.sin(theta)
     seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    return Path(points=points, cumulative=np.concatenate([[0.0], np.cumsum(seg)]))
+    chord = (end - start)[:2]
+    if np.linalg.norm(chord) < 1e-9:  # a pure lift: nothing to turn over
+        axis, angles = np.array([1.0, 0.0, 0.0]), np.zeros(_SAMPLES)
+    else:
+        d = np.array([chord[0], chord[1], 0.0]) / np.linalg.norm(chord)
+        half_chord = float(np.linalg.norm(chord)) / 2.0
+        # the direction from the chord's midpoint (about where the fold line lies) to the hand
+        angles = np.arctan2(lift_height * np.sin(theta), half_chord * np.cos(theta))
+        axis = np.cross([0.0, 0.0, 1.0], d)
+    return Path(points=points, cumulative=np.concatenate([[0.0], np.cumsum(seg)]),
+                flip_axis=axis, angles=angles)
