@@ -73,6 +73,14 @@ def build_parser() -> argparse.ArgumentParser:
     _eval_args(ev)
     ev.add_argument("--checkpoint", default=None, help="trained policy directory")
 
+    render = sub.add_parser("render", help="a picture of one episode (PNG strip of steps)")
+    _common(render)
+    render.add_argument("--method", default="oracle")
+    render.add_argument("--split", default="si", help="split of the episode (train, si, usi, ut)")
+    render.add_argument("--checkpoint", default=None)
+    render.add_argument("--size", type=int, default=224, help="image size in pixels")
+    render.add_argument("--out", type=Path, required=True, help="PNG file to write")
+
     run = sub.add_parser("run", help="demos (cached) + training + evaluation + table row")
     _common(run)
     _eval_args(run)
@@ -142,6 +150,25 @@ def cmd_train(method_name: str, dataset: Path, out: Path, seed: int) -> Path:
     return out
 
 
+def cmd_render(args: argparse.Namespace) -> Path:
+    from harness.episodes import RolloutSpec, rollout
+    from harness.pictures import save_rollout_picture
+    from harness.sim.camera import Camera
+    from harness.sim.isolation import run_isolated
+    from tasks import get_task
+
+    plan = get_task(args.task).plan(args.split, args.seed)
+    spec = RolloutSpec(plan=plan, method=args.method, checkpoint=args.checkpoint,
+                       sim_preset=args.preset, camera=Camera(width=args.size, height=args.size),
+                       state_cache=str(args.cache / "states"), keep_frames=True)
+    result = run_isolated(rollout, spec)
+    if not result.ok:
+        print(f"warning: {result.diverged}", file=sys.stderr)
+    path = save_rollout_picture(result, args.out)
+    print(f"picture: {path}")
+    return path
+
+
 def cmd_run(args: argparse.Namespace) -> dict:
     from harness.methods.registry import get_method
 
@@ -157,6 +184,8 @@ def cmd_run(args: argparse.Namespace) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from harness.data import DatasetError
+
     args = build_parser().parse_args(argv)
     try:
         if args.command == "list":
@@ -167,9 +196,11 @@ def main(argv: list[str] | None = None) -> int:
             cmd_train(args.method, args.dataset, args.out, args.seed)
         elif args.command == "eval":
             cmd_eval(args, args.checkpoint)
+        elif args.command == "render":
+            cmd_render(args)
         elif args.command == "run":
             cmd_run(args)
-    except (ValueError, FileNotFoundError) as err:
+    except (ValueError, FileNotFoundError, DatasetError) as err:
         print(f"harness: error: {err}", file=sys.stderr)
         return 2
     return 0
