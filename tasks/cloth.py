@@ -9,8 +9,10 @@ Ranges follow Deng et al.'s demo generation (NOTES.md section 1) where they are 
   0/2 onto bottom corners 6/8) then halves the short side along a long crease, and its last
   fold (midpoint 3 onto 5) halves the long side of the folded strip;
 * garments: rotation U(-40, 40) deg. Sizes are ours (Deng's come from CLOTH3D meshes):
-  T-shirt width U(0.45, 0.55) m sleeve tip to sleeve tip, height = width * U(0.8, 0.9);
-  trousers width U(0.35, 0.45) m across the waist-and-legs silhouette, height U(0.5, 0.6) m;
+  T-shirt width U(0.36, 0.44) m sleeve tip to sleeve tip, height = width * U(0.8, 0.9);
+  trousers width U(0.28, 0.34) m across the waist-and-legs silhouette, height U(0.36, 0.44) m.
+  They are chosen so that every cloth, at its largest size and rotation plus the shift,
+  stays inside the default camera's view (0.62 m across at the ground from 0.75 m);
 * all kinds: planar shift of the centre U(-0.02, 0.02) m per axis.
 
 Draw order is fixed (size, rotation, shift x, shift y, appearance) because it is part of what
@@ -29,10 +31,10 @@ CLOTH_KINDS: tuple[str, ...] = ("square", "rectangle", "tshirt", "trousers")
 SQUARE_SIDE_M = (0.28, 0.375)
 RECTANGLE_LONG_SIDE_M = (0.28, 0.375)
 RECTANGLE_RATIO = (0.7, 0.9)
-TSHIRT_WIDTH_M = (0.45, 0.55)
+TSHIRT_WIDTH_M = (0.36, 0.44)
 TSHIRT_HEIGHT_RATIO = (0.8, 0.9)
-TROUSERS_WIDTH_M = (0.35, 0.45)
-TROUSERS_HEIGHT_M = (0.5, 0.6)
+TROUSERS_WIDTH_M = (0.28, 0.34)
+TROUSERS_HEIGHT_M = (0.36, 0.44)
 SHIFT_M = 0.02
 
 ROTATION_RANGE_DEG: dict[str, tuple[float, float]] = {

@@ -66,9 +66,9 @@ def test_cloth_sizes(plans: PlanCache) -> None:
             assert 0.28 <= p.cloth.width_m <= 0.375
             assert 0.7 <= p.cloth.height_m / p.cloth.width_m <= 0.9
         for p in plans["tshirt", split]:
-            assert 0.45 <= p.cloth.width_m <= 0.55 and p.cloth.height_m < p.cloth.width_m
+            assert 0.36 <= p.cloth.width_m <= 0.44 and p.cloth.height_m < p.cloth.width_m
         for p in plans["trousers", split]:
-            assert 0.35 <= p.cloth.width_m <= 0.45 and 0.5 <= p.cloth.height_m <= 0.6
+            assert 0.28 <= p.cloth.width_m <= 0.34 and 0.36 <= p.cloth.height_m <= 0.44
 
 
 def test_rectangle_rotations_cover_all_three_modes(plans: PlanCache) -> None:
