@@ -13,7 +13,6 @@ from collections.abc import Iterable, Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from tasks.registry import SPLITS, get_task
 from tqdm import tqdm
 
 import harness
@@ -33,6 +32,7 @@ from harness.sim.camera import Camera
 from harness.sim.config import get_preset
 from harness.sim.isolation import isolated_map
 from tasks.plan import EpisodePlan
+from tasks.registry import SPLITS, get_task
 
 EVAL_SPLITS = tuple(s for s in SPLITS if s != "train")
 RECORDS = "records.jsonl"
@@ -171,7 +171,7 @@ def summarise(config: EvalConfig, records: list[dict]) -> dict:
 
 
 def _pybullet_api_version() -> int:
-    import pybullet
+    from harness.sim.quiet_pybullet import pybullet
 
     return int(pybullet.getAPIVersion())
 

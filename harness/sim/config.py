@@ -37,7 +37,10 @@ class SimConfig:
     vertices_per_side: int = 17
     # gripper
     grasp_radius: float = 0.03  # metres around the pick point (takes >= 3 vertices)
-    gripper_speed: float = 0.2  # metres per second along the path (default for PickPlaceParams)
+    gripper_speed: float = 0.3  # metres per second along the path (default for PickPlaceParams)
+    # the arc peaks at max(lift_height, ratio * pick-to-place distance): a flat arc over a
+    # long fold (triangle: 0.42 m under 0.1 m of lift) drags the cloth instead of folding it
+    min_arc_height_ratio: float = 0.5
     turn_grasp: bool = True  # turn the grasped patch over along the arc (see trajectory.py)
     place_clearance: float = 0.01  # metres above the surface under the place point at release
     release_hold_seconds: float = 0.0  # hold still at the place point before release

@@ -25,7 +25,7 @@ from typing import Any, TypeVar
 T = TypeVar("T")
 R = TypeVar("R")
 
-_PRELOAD = ["numpy", "pybullet", "harness.sim.pybullet_backend"]
+_PRELOAD = ["numpy", "harness.sim.quiet_pybullet", "harness.sim.pybullet_backend"]
 _CONTEXT: mp.context.BaseContext | None = None
 
 

@@ -22,7 +22,6 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-import pybullet as p
 
 from harness.sim.camera import Camera
 from harness.sim.config import SimConfig, get_preset
@@ -42,6 +41,7 @@ from harness.sim.pybullet_render import (
     view_matrix,
     write_texture,
 )
+from harness.sim.quiet_pybullet import pybullet as p
 from harness.sim.trajectory import half_ellipse_path
 
 MAX_GRIPPERS = 2
@@ -255,8 +255,10 @@ class PyBulletClothSim:
         for i in active:
             place = np.asarray(moves[i].place, dtype=np.float64)
             z = self._place_height(x, place, grasps[i], radius)
-            paths.append(half_ellipse_path(centres[i], np.array([place[0], place[1], z]),
-                                           params.lift_height))
+            target = np.array([place[0], place[1], z])
+            chord = float(np.linalg.norm(target[:2] - centres[i][:2]))
+            apex = max(params.lift_height, cfg.min_arc_height_ratio * chord)
+            paths.append(half_ellipse_path(centres[i], target, apex))
         length = max(path.length for path in paths)
         n_steps = max(1, int(np.ceil(length / speed / cfg.timestep)))
         anchors = []
