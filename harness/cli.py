@@ -175,7 +175,6 @@ def cmd_run(args: argparse.Namespace) -> dict:
     method = get_method(args.method)
     checkpoint = None
     if method.needs_training:
-        args.episodes_demo = args.demos
         demo_args = argparse.Namespace(**{**vars(args), "episodes": args.demos, "out": None})
         dataset = cmd_demos(demo_args)
         checkpoint = str(cmd_train(args.method, dataset, _default_out(args) / "checkpoint",

@@ -29,7 +29,7 @@ def summarise_split(records: list[dict]) -> dict:
         "episodes": len(records),
         "steps": len(steps),
         "success_rate": float(np.mean(successes)) if successes else 0.0,
-        "mean_error_m": float(np.mean(errors)) if errors else float("nan"),
+        "mean_error_m": float(np.mean(errors)) if errors else None,  # JSON has no NaN
         "diverged_episodes": sum(1 for r in records if r["status"] == "diverged"),
         "reference_diverged_episodes": sum(
             1 for r in records if r["status"] == "reference_diverged"),

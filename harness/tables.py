@@ -9,6 +9,8 @@ def summary_row(summary: dict) -> str:
     """One Markdown row: method, task, then success % and mean error per split."""
     cells = [summary["method"], summary["task"]]
     for split, stats in summary["splits"].items():
+        error = stats["mean_error_m"]
+        error_text = "n/a" if error is None else f"{1000 * error:.1f} mm"
         cells.append(f"{SPLIT_TITLES.get(split, split)} {100 * stats['success_rate']:.1f}% "
-                     f"({stats['steps']} steps, err {1000 * stats['mean_error_m']:.1f} mm)")
+                     f"({stats['steps']} steps, err {error_text})")
     return "| " + " | ".join(cells) + " |"
