@@ -123,6 +123,12 @@ def cmd_eval(args: argparse.Namespace, checkpoint: str | None) -> dict:
     from harness.tables import summary_row
 
     summary = evaluate(_eval_config(args, checkpoint))
+    for split, stats in summary["splits"].items():
+        if stats["diverged_episodes"] or stats["reference_diverged_episodes"]:
+            print(f"warning: {split}: {stats['diverged_episodes']} episodes diverged (their lost "
+                  f"steps count as failures), {stats['reference_diverged_episodes']} oracle "
+                  "references diverged (those episodes are not scored); see records.jsonl",
+                  file=sys.stderr)
     print(summary_row(summary))
     print(f"summary: {_default_out(args) / 'summary.json'}")
     return summary
