@@ -47,7 +47,7 @@ def _eval_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, default=10,
                         help="episodes per split (the paper's protocol uses 50)")
     parser.add_argument("--out", type=Path, default=None,
-                        help="result directory (default: results/runs/<method>-<task>-<preset>)")
+                        help="result directory (default: runs/<method>-<task>-<preset>)")
     parser.add_argument("--method-config", type=_json_object, default={},
                         help='method options as JSON, e.g. \'{"pick_offset_m": 0.03}\'')
 
@@ -89,7 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _default_out(args: argparse.Namespace) -> Path:
-    return args.out or Path("results") / "runs" / f"{args.method}-{args.task}-{args.preset}"
+    return args.out or Path("runs") / f"{args.method}-{args.task}-{args.preset}"
 
 
 def cmd_list() -> None:
