@@ -34,7 +34,8 @@ def _common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--preset", default="default",
                         help="simulator preset: default, or tiny for fast CPU smoke runs")
     parser.add_argument("--seed", type=int, default=0, help="first episode seed")
-    parser.add_argument("--workers", type=int, default=1, help="parallel episode processes")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                        help="parallel episode processes (default: one per CPU)")
     parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE,
                         help="cache of initial states, oracle references and datasets")
     parser.add_argument("--no-progress", action="store_true", help="hide progress bars")

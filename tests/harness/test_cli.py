@@ -93,3 +93,14 @@ def test_plugin_package_is_listed_and_evaluated(tmp_path, shared_cache):
     summary = json.loads((tmp_path / "plugin" / "summary.json").read_text())
     assert summary["method"] == "centre"
     assert summary["splits"]["ut"]["steps"] == 1
+
+    # a plugin that needs training: `run` chains demos, training, checkpoint and evaluation
+    out = tmp_path / "learned"
+    run = _harness("run", "--method", "mean_place", "--task", "corner", "--split", "ut",
+                   "--episodes", "1", "--demos", "2", "--preset", "tiny", "--out", str(out),
+                   "--cache", str(shared_cache), "--no-progress", env=env)
+    assert run.returncode == 0, run.stderr
+    assert "| mean_place | corner |" in run.stdout
+    saved = json.loads((out / "checkpoint" / "policy.json").read_text())
+    assert saved["policy"] == "mean_place" and len(saved["config"]["place_px"]) == 2
+    assert json.loads((out / "summary.json").read_text())["checkpoint"] == str(out / "checkpoint")

@@ -22,3 +22,30 @@ class CentreMethod(Method):
 
     def build(self, config: dict, seed: int) -> Policy:
         return CentrePolicy()
+
+
+class MeanPlacePolicy(CentrePolicy):
+    """Picks the mask centroid and places at a pixel learned from demonstrations."""
+
+    def __init__(self, place_px: tuple[float, float]) -> None:
+        self.place_px = place_px
+
+    def act(self, observation: Observation) -> Action:
+        return Action.single(super().act(observation).right.pick, self.place_px)
+
+    def describe(self) -> dict:
+        return {"policy": "mean_place", "config": {"place_px": list(self.place_px)}}
+
+
+class MeanPlaceMethod(Method):
+    """A learner in miniature: training reads the dataset, the checkpoint round-trips."""
+
+    description = "test plugin: learns the mean demonstrated place pixel"
+    needs_training = True
+
+    def build(self, config: dict, seed: int) -> Policy:
+        return MeanPlacePolicy(tuple(config.get("place_px", (112.0, 112.0))))
+
+    def train(self, dataset, config: dict, seed: int) -> Policy:
+        places = np.array([step.place_px for _, _, step in dataset.steps()])
+        return MeanPlacePolicy(tuple(float(c) for c in places.mean(axis=0)))
