@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from harness.actions import action_to_moves
-from harness.methods.base import Policy
+from harness.methods.base import Method, Policy
 from harness.methods.oracle import OraclePolicy
 from harness.methods.registry import get_method
 from harness.sim.camera import Camera
@@ -69,8 +69,7 @@ class RolloutResult:
         return self.diverged is None
 
 
-def _make_policy(spec: RolloutSpec) -> Policy:
-    method = get_method(spec.method)
+def _make_policy(method: Method, spec: RolloutSpec) -> Policy:
     if spec.checkpoint is not None:
         return method.load(spec.checkpoint, seed=spec.plan.seed)
     return method.build(spec.method_config, seed=spec.plan.seed)
@@ -98,8 +97,8 @@ def rollout(spec: RolloutSpec) -> RolloutResult:
 
     config = get_preset(spec.sim_preset)
     mesh = initial_cloth(spec.plan.cloth, config, spec.state_cache)
-    policy = _make_policy(spec)
-    privileged_method = get_method(spec.method).privileged
+    method = get_method(spec.method)
+    policy = _make_policy(method, spec)
     oracle = OraclePolicy()
     policy.reset()
     sim: ClothSim = PyBulletClothSim(config)
@@ -113,7 +112,7 @@ def rollout(spec: RolloutSpec) -> RolloutResult:
             keypoints = mesh.keypoint_positions(before)
             by_method = step.method_acts
             actor = policy if by_method else oracle
-            sees_truth = (not by_method) or privileged_method
+            sees_truth = (not by_method) or method.privileged
             obs = _observation(frame, spec.camera, step, spec.plan, context, spec.subgoals,
                                keypoints if sees_truth else None)
             action = actor.act(obs)

@@ -8,15 +8,13 @@ computed once per episode and kept as a small npz keyed by those parameters.
 
 from __future__ import annotations
 
-import hashlib
-import json
-import os
-import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
+from harness.atomic_files import atomic_write
+from harness.data import parameters_digest
 from harness.episodes import RolloutResult, RolloutSpec
 from harness.sim.config import get_preset
 
@@ -37,8 +35,7 @@ def reference_key(spec: RolloutSpec) -> str:
         "sim": asdict(get_preset(spec.sim_preset)),
         "camera": spec.camera.to_dict(),
     }
-    blob = json.dumps(payload, sort_keys=True, default=str).encode()
-    return hashlib.sha256(blob).hexdigest()[:20]
+    return parameters_digest(payload)[:20]
 
 
 def reference_path(cache_root: Path, spec: RolloutSpec) -> Path:
@@ -75,14 +72,7 @@ def load_reference(path: Path) -> Reference | None:
 
 
 def save_reference(path: Path, reference: Reference) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
-    os.close(fd)
-    try:
-        np.savez_compressed(tmp, positions_after=reference.positions_after,
+    with atomic_write(path) as handle:
+        np.savez_compressed(handle, positions_after=reference.positions_after,
                             depth_after=reference.depth_after,
                             diverged=np.array(reference.diverged or ""))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise

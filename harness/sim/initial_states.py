@@ -15,14 +15,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Protocol
 
 import numpy as np
 
+from harness.atomic_files import atomic_write
 from harness.sim.config import SimConfig
 from harness.sim.garments import make_cloth_mesh
 from harness.sim.isolation import run_isolated
@@ -74,18 +73,6 @@ def _settle_job(spec: InitialStateSpec, config: SimConfig) -> np.ndarray:
         return sim.positions()
 
 
-def _write_atomic(path: Path, positions: np.ndarray, key: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{key}.", suffix=".npz", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, positions=positions)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def settled_positions(spec: InitialStateSpec, config: SimConfig,
                       cache_dir: str | Path | None) -> np.ndarray:
     """(N, 3) settled positions of `spec`, from the cache or computed (and cached)."""
@@ -97,7 +84,8 @@ def settled_positions(spec: InitialStateSpec, config: SimConfig,
                 return np.array(data["positions"], dtype=np.float64)
     positions = run_isolated(_settle_job, spec, config)
     if path is not None:
-        _write_atomic(path, positions, path.stem)
+        with atomic_write(path) as handle:
+            np.savez(handle, positions=positions)
     return positions
 
 
