@@ -32,9 +32,9 @@ from harness.sim.camera import Camera
 from harness.sim.config import get_preset
 from harness.sim.isolation import isolated_map
 from tasks.plan import EpisodePlan
-from tasks.registry import SPLITS, get_task
+from tasks.registry import TEST_SPLITS, get_task
 
-EVAL_SPLITS = tuple(s for s in SPLITS if s != "train")
+EVAL_SPLITS = TEST_SPLITS
 RECORDS = "records.jsonl"
 SUMMARY = "summary.json"
 RUN_CONFIG = "run.json"
