@@ -1,6 +1,6 @@
 """Randomised initial cloth configurations (the `ClothSetup` of a plan).
 
-Ranges follow Deng et al.'s demo generation (NOTES.md section 1) where they are known:
+Ranges follow Deng et al.'s demo generation and cached configurations (docs/protocol.md):
 
 * square: side U(0.28, 0.375) m (45-60 SoftGym particles of 6.25 mm), rotation U(0, 40) deg;
 * rectangle: long side U(0.28, 0.375) m along the canonical x axis (width), short side
@@ -8,15 +8,18 @@ Ranges follow Deng et al.'s demo generation (NOTES.md section 1) where they are 
   that the unrotated rectangle is landscape in the image: Half's first fold (top corners
   0/2 onto bottom corners 6/8) then halves the short side along a long crease, and its last
   fold (midpoint 3 onto 5) halves the long side of the folded strip;
-* garments: rotation U(-40, 40) deg. Sizes are ours (Deng's come from CLOTH3D meshes):
-  T-shirt width U(0.36, 0.44) m sleeve tip to sleeve tip, height = width * U(0.8, 0.9);
-  trousers width U(0.28, 0.34) m across the waist-and-legs silhouette, height U(0.36, 0.44) m.
-  They are chosen so that every cloth, at its largest size and rotation plus the shift,
-  stays inside the default camera's view (0.62 m across at the ground from 0.75 m);
-* all kinds: planar shift of the centre U(-0.02, 0.02) m per axis.
+* garments at the sizes of Deng's CLOTH3D meshes at their scale (approximate, before
+  settling), rotation U(-40, 40) deg: T-shirt width U(0.30, 0.50) m sleeve tip to sleeve
+  tip, height = width * U(0.53, 0.92); trousers width U(0.22, 0.26) m across the
+  waist-and-legs silhouette, height U(0.22, 0.38) m;
+* planar shift of the centre U(-0.02, 0.02) m per axis in the `train` split only: Deng's
+  evaluation rotates the cached cloth but does not shift it.
 
-Draw order is fixed (size, rotation, shift x, shift y, appearance) because it is part of what
-makes a seed reproduce the same episode.
+Every cloth, at its largest size and rotation plus the shift, stays inside the default
+camera's view (0.83 m across at the ground from 1.0 m; tests/harness/test_camera_view.py).
+
+Draw order is fixed (size, rotation, then shift x and y in `train` only, appearance)
+because it is part of what makes a seed reproduce the same episode.
 """
 
 from __future__ import annotations
@@ -31,11 +34,12 @@ CLOTH_KINDS: tuple[str, ...] = ("square", "rectangle", "tshirt", "trousers")
 SQUARE_SIDE_M = (0.28, 0.375)
 RECTANGLE_LONG_SIDE_M = (0.28, 0.375)
 RECTANGLE_RATIO = (0.7, 0.9)
-TSHIRT_WIDTH_M = (0.36, 0.44)
-TSHIRT_HEIGHT_RATIO = (0.8, 0.9)
-TROUSERS_WIDTH_M = (0.28, 0.34)
-TROUSERS_HEIGHT_M = (0.36, 0.44)
-SHIFT_M = 0.02
+TSHIRT_WIDTH_M = (0.30, 0.50)
+TSHIRT_HEIGHT_RATIO = (0.53, 0.92)
+TROUSERS_WIDTH_M = (0.22, 0.26)
+TROUSERS_HEIGHT_M = (0.22, 0.38)
+SHIFT_M = 0.02  # demonstrations only
+SHIFTED_SPLITS = ("train",)
 
 ROTATION_RANGE_DEG: dict[str, tuple[float, float]] = {
     "square": (0.0, 40.0),
@@ -64,7 +68,8 @@ def draw_cloth(rng: random.Random, kind: str, split: str) -> ClothSetup:
     """One initial configuration of `kind`, drawn from the episode stream `rng`."""
     width, height = _size(rng, kind)
     rotation = rng.uniform(*ROTATION_RANGE_DEG[kind])
-    shift = (rng.uniform(-SHIFT_M, SHIFT_M), rng.uniform(-SHIFT_M, SHIFT_M))
+    shift = ((rng.uniform(-SHIFT_M, SHIFT_M), rng.uniform(-SHIFT_M, SHIFT_M))
+             if split in SHIFTED_SPLITS else (0.0, 0.0))
     return ClothSetup(
         kind=kind,
         width_m=width,

@@ -18,7 +18,7 @@ class Camera:
     width: int = 224
     height: int = 224
     fov_deg: float = 45.0  # vertical field of view
-    eye_height: float = 0.75  # metres above the ground plane, looking at the origin
+    eye_height: float = 1.0  # metres above the ground plane, looking at the origin (Deng's)
     near: float = 0.01
     far: float = 2.0
 

@@ -45,6 +45,8 @@ def test_plans_are_well_formed(name: str, plans: PlanCache) -> None:
             assert plan.cloth.kind == task.cloth_kind
             assert lo <= plan.cloth.rotation_deg <= hi
             assert all(abs(s) <= 0.02 for s in plan.cloth.shift_m)
+            if split != "train":  # Deng's evaluation rotates the cloth but never shifts it
+                assert plan.cloth.shift_m == (0.0, 0.0)
             assert plan.subtask and any(s.method_acts for s in plan.steps)
             for i, step in enumerate(plan.steps):
                 assert step.index == i
@@ -66,9 +68,10 @@ def test_cloth_sizes(plans: PlanCache) -> None:
             assert 0.28 <= p.cloth.width_m <= 0.375
             assert 0.7 <= p.cloth.height_m / p.cloth.width_m <= 0.9
         for p in plans["tshirt", split]:
-            assert 0.36 <= p.cloth.width_m <= 0.44 and p.cloth.height_m < p.cloth.width_m
+            assert 0.30 <= p.cloth.width_m <= 0.50
+            assert 0.53 <= p.cloth.height_m / p.cloth.width_m <= 0.92
         for p in plans["trousers", split]:
-            assert 0.28 <= p.cloth.width_m <= 0.34 and 0.36 <= p.cloth.height_m <= 0.44
+            assert 0.22 <= p.cloth.width_m <= 0.26 and 0.22 <= p.cloth.height_m <= 0.38
 
 
 def test_rectangle_rotations_cover_all_three_modes(plans: PlanCache) -> None:
