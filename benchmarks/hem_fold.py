@@ -1,9 +1,11 @@
-"""Sequential vs simultaneous T-shirt hem fold: why the protocol's "multi" steps matter.
+"""The T-shirt hem fold per gripper style, one arm twice (Table I) and two arms at once.
 
 Deng et al.'s T-shirt task folds the hem up as two single-arm actions (6 -> 0, then
-7 -> 1, gamma 1.1). This script folds a flat 0.40 m T-shirt both ways on the real simulator
-and prints the mean distance of the lower half to its mirror image across the fold line,
-and how far the upper half (which should stay put) was dragged. Run:
+7 -> 1, gamma 1.1); the protocol's "multi" steps stay two sequential one-arm steps. The
+two-arm variant is shown for comparison only, never as Table I. This script folds a flat
+0.40 m T-shirt each way with each `pick_place_style` on the real simulator and prints the
+mean distance of the lower half to its mirror image across the fold line, and how far the
+upper half (which should stay put) was dragged. Run:
 
     python benchmarks/hem_fold.py [--preset default] [--arc-ratio 0.5]
 """
@@ -14,7 +16,7 @@ import argparse
 
 import numpy as np
 
-from harness.sim.config import get_preset
+from harness.sim.config import PICK_PLACE_STYLES, get_preset
 from harness.sim.garments import make_cloth_mesh
 from harness.sim.isolation import run_isolated
 from harness.sim.protocol import GripperMove, PickPlaceParams
@@ -23,11 +25,12 @@ GAMMA = 1.1
 LIFT_M = 0.125
 
 
-def hem_fold(preset: str, arc_ratio: float, simultaneous: bool) -> tuple[float, float]:
+def hem_fold(preset: str, style: str, arc_ratio: float, simultaneous: bool
+             ) -> tuple[float, float]:
     """(lower half to mirror targets, upper half drift), metres, in a fresh process."""
     from harness.sim.pybullet_backend import PyBulletClothSim
 
-    config = get_preset(preset).replace(min_arc_height_ratio=arc_ratio)
+    config = get_preset(preset).replace(pick_place_style=style, min_arc_height_ratio=arc_ratio)
     mesh = make_cloth_mesh("tshirt", 0.40, 0.34, config.vertices_per_side)
     params = PickPlaceParams(lift_height=LIFT_M, speed=config.gripper_speed)
 
@@ -60,12 +63,15 @@ def main() -> None:
     parser.add_argument("--arc-ratio", type=float,
                         default=get_preset("default").min_arc_height_ratio)
     args = parser.parse_args()
-    print(f"preset {args.preset}, arc ratio {args.arc_ratio}, gamma {GAMMA}, lift {LIFT_M} m")
-    for simultaneous in (False, True):
-        to_target, drift = run_isolated(hem_fold, args.preset, args.arc_ratio, simultaneous)
-        name = "two arms at once" if simultaneous else "one arm, twice"
-        print(f"  {name:16s} lower half to mirror targets {100 * to_target:.2f} cm, "
-              f"upper half dragged {100 * drift:.2f} cm")
+    print(f"preset {args.preset}, arc ratio {args.arc_ratio} (arc style only), gamma {GAMMA}, "
+          f"lift {LIFT_M} m")
+    for style in PICK_PLACE_STYLES:
+        for simultaneous in (False, True):
+            to_target, drift = run_isolated(hem_fold, args.preset, style, args.arc_ratio,
+                                            simultaneous)
+            name = "two arms at once (variant)" if simultaneous else "one arm, twice (Table I)"
+            print(f"  {style:4s} {name:26s} lower half to mirror targets "
+                  f"{100 * to_target:.2f} cm, upper half dragged {100 * drift:.2f} cm")
 
 
 if __name__ == "__main__":

@@ -11,6 +11,9 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields, replace
 
+#: Gripper styles of `SimConfig.pick_place_style` (see the field's comment).
+PICK_PLACE_STYLES = ("arc", "deng")
+
 
 @dataclass(frozen=True)
 class SimConfig:
@@ -35,8 +38,16 @@ class SimConfig:
     ground_friction: float = 1.0
     # mesh resolution: vertices along the longer side, passed to make_cloth_mesh
     vertices_per_side: int = 17
-    # gripper
-    grasp_radius: float = 0.03  # metres around the pick point (takes >= 3 vertices)
+    # gripper. pick_place_style "deng": Deng et al.'s picker (the single vertex nearest the
+    # picker centre within `picker_reach`; straight up, across at height, straight down; no
+    # turn). "arc": every vertex within `grasp_radius`, a half-ellipse path, the patch turned
+    # over along it. See trajectory.py and benchmarks/pick_place_style.py for why and how well.
+    pick_place_style: str = "arc"
+    picker_reach: float = 0.06125  # metres from the picker centre (Deng: sphere 0.05 + 0.005
+    # threshold + particle radius 0.00625)
+    picker_height: float = 0.05  # metres: the picker centre's height when it grasps (Deng's
+    # grasp height, its sphere radius), or the surface under the pick where that is higher
+    grasp_radius: float = 0.03  # "arc": metres around the pick point (takes >= 3 vertices)
     gripper_speed: float = 0.3  # metres per second along the path (default for PickPlaceParams)
     # the arc peaks at max(lift_height, ratio * pick-to-place distance): a flat arc over a
     # long fold (triangle: 0.42 m under 0.1 m of lift) drags the cloth instead of folding it
@@ -56,6 +67,11 @@ class SimConfig:
     workspace_half_extent: float = 1.5  # |x|, |y| bound in metres
     workspace_min_z: float = -0.05
     workspace_max_z: float = 1.5
+
+    def __post_init__(self) -> None:
+        if self.pick_place_style not in PICK_PLACE_STYLES:
+            raise ValueError(f"unknown pick_place_style {self.pick_place_style!r}; valid "
+                             "styles: " + ", ".join(PICK_PLACE_STYLES))
 
     def key(self) -> dict:
         """Plain-dict form for hashing into cache keys and writing into records."""

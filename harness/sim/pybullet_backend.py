@@ -5,9 +5,10 @@ Why it is built this way (measured on PyBullet 3.2.7, see NOTES.md §6 and confi
   is set before `loadSoftBody`; simulation-mesh vertex order equals OBJ vertex order, so
   mesh vertex indices (keypoints) index `positions()` directly;
 - the ground is a thin box, not GEOM_PLANE: soft bodies float ~0.1 m above a plane shape;
-- a gripper is a collision-free kinematic body that grasped vertices are anchored to; it
-  follows a half-ellipse arc from pick to place (a straight lift / move / lower drags the
-  unmoved cloth along much more);
+- a gripper is a collision-free kinematic body that grasped vertices are anchored to; in
+  the "deng" style it holds the single vertex nearest the picker and goes up, across and
+  down (Deng et al.'s picker), in the "arc" style it holds a patch and follows a
+  half-ellipse arc, turning the patch over (config.py, trajectory.py);
 - settling is adaptive (stop once the fastest vertex stays slow for a short window) and
   capped, and every few steps the state is checked for divergence.
 
@@ -19,7 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import tempfile
-from pathlib import Path
+from pathlib import Path as FilePath
 
 import numpy as np
 
@@ -42,7 +43,7 @@ from harness.sim.pybullet_render import (
     write_texture,
 )
 from harness.sim.quiet_pybullet import pybullet as p
-from harness.sim.trajectory import half_ellipse_path
+from harness.sim.trajectory import Path, half_ellipse_path, lift_move_lower_path
 
 MAX_GRIPPERS = 2
 _PARK = (0.0, 0.0, 5.0)  # where idle grippers wait (they have no collision shape)
@@ -93,7 +94,7 @@ class PyBulletClothSim:
         cfg = self.config
         lift = max(0.0, cfg.collision_margin - float(mesh.vertices[:, 2].min()))
         obj = mesh.with_vertices(mesh.vertices + np.array([0.0, 0.0, lift])).write_obj(
-            Path(self._tmp.name) / "cloth.obj")
+            FilePath(self._tmp.name) / "cloth.obj")
         self._cloth = self._call(
             p.loadSoftBody, str(obj), basePosition=[0, 0, 0], scale=1.0, mass=cfg.cloth_mass,
             useNeoHookean=0, useMassSpring=1, useBendingSprings=1,
@@ -102,7 +103,8 @@ class PyBulletClothSim:
             springBendingStiffness=cfg.spring_bending,
             useSelfCollision=int(cfg.self_collision), collisionMargin=cfg.collision_margin,
             frictionCoeff=cfg.friction, useFaceContact=1, repulsionStiffness=cfg.repulsion)
-        tex = self._call(p.loadTexture, str(write_texture(appearance_seed, Path(self._tmp.name))))
+        texture = write_texture(appearance_seed, FilePath(self._tmp.name))
+        tex = self._call(p.loadTexture, str(texture))
         self._call(p.changeVisualShape, self._cloth, -1, textureUniqueId=tex,
                    rgbaColor=[1, 1, 1, 1])
         self._mesh = mesh
@@ -203,9 +205,34 @@ class PyBulletClothSim:
         return steps
 
     # ---------------------------------------------------------- pick & place
-    def _grasp(self, x: np.ndarray, pick: np.ndarray, radius: float
+    def _grasp(self, x: np.ndarray, pick: np.ndarray, radius: float, taken: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray]:
-        """Vertices a picker descending at `pick` takes, and the picker's centre.
+        """Vertices the picker at `pick` takes (none of `taken`), and where the gripper
+        body starts (the vertices are anchored to it at their offsets)."""
+        if self.config.pick_place_style == "deng":
+            return self._grasp_nearest(x, pick, taken)
+        return self._grasp_radius(x, pick, radius)
+
+    def _grasp_nearest(self, x: np.ndarray, pick: np.ndarray, taken: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """Deng et al.'s picker: the single vertex nearest the picker centre, within reach.
+
+        The centre sits `picker_height` above the ground (their grasp height), or at the
+        pick point where that is higher (a picker stops on a tall heap). The gripper body
+        starts at the vertex itself, so the path drives that vertex.
+        """
+        cfg = self.config
+        centre = np.array([pick[0], pick[1], max(cfg.picker_height, float(pick[2]))])
+        d = np.linalg.norm(x - centre, axis=1)
+        d[taken] = np.inf
+        i = int(np.argmin(d))
+        if not d[i] <= cfg.picker_reach:
+            return np.zeros(0, dtype=np.int64), pick
+        return np.array([i], dtype=np.int64), x[i].copy()
+
+    def _grasp_radius(self, x: np.ndarray, pick: np.ndarray, radius: float
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """The "arc" picker: every vertex within `radius` of its centre.
 
         The picker comes down from above and stops on the top surface under the pick point,
         then takes every vertex within `radius` (3-D) of its centre.
@@ -217,6 +244,15 @@ class PyBulletClothSim:
         centre = np.array([pick[0], pick[1], x[under, 2].max()])
         taken = np.flatnonzero(np.linalg.norm(x - centre, axis=1) < radius)
         return taken.astype(np.int64), centre
+
+    def _path(self, start: np.ndarray, target: np.ndarray, lift_height: float) -> Path:
+        """The gripper path of the configured style from `start` to `target`."""
+        cfg = self.config
+        if cfg.pick_place_style == "deng":
+            return lift_move_lower_path(start, target, lift_height)
+        chord = float(np.linalg.norm(target[:2] - start[:2]))
+        apex = max(lift_height, cfg.min_arc_height_ratio * chord)
+        return half_ellipse_path(start, target, apex)
 
     def _place_height(self, x: np.ndarray, place: np.ndarray, exclude: np.ndarray,
                       radius: float) -> float:
@@ -235,14 +271,18 @@ class PyBulletClothSim:
         radius = params.grasp_radius if params.grasp_radius is not None else cfg.grasp_radius
         speed = getattr(params, "speed", None) or cfg.gripper_speed
         x = self.positions()
-        grasps, centres = [], []
+        grasps: list[np.ndarray] = []
+        centres: list[np.ndarray] = []
         for move in moves:
-            idx, centre = self._grasp(x, np.asarray(move.pick, dtype=np.float64), radius)
+            taken = np.concatenate(grasps) if grasps else np.zeros(0, dtype=np.int64)
+            idx, centre = self._grasp(x, np.asarray(move.pick, dtype=np.float64), radius, taken)
             if len(idx) == 0 and params.require_grasp:
                 nearest = float(np.linalg.norm(x[:, :2] - np.asarray(move.pick[:2]), axis=1).min())
+                reach = cfg.picker_reach if cfg.pick_place_style == "deng" else radius
                 raise EmptyGraspError(
                     f"pick point {tuple(round(c, 3) for c in move.pick)} grasped no vertex: the "
-                    f"nearest is {nearest:.3f} m away (grasp radius {radius:.3f} m)")
+                    f"nearest is {nearest:.3f} m away (style {cfg.pick_place_style!r}, reach "
+                    f"{reach:.3f} m)")
             grasps.append(idx)
             centres.append(centre)
         if len(grasps) == 2 and len(grasps[0]) and len(grasps[1]):
@@ -256,9 +296,7 @@ class PyBulletClothSim:
             place = np.asarray(moves[i].place, dtype=np.float64)
             z = self._place_height(x, place, grasps[i], radius)
             target = np.array([place[0], place[1], z])
-            chord = float(np.linalg.norm(target[:2] - centres[i][:2]))
-            apex = max(params.lift_height, cfg.min_arc_height_ratio * chord)
-            paths.append(half_ellipse_path(centres[i], target, apex))
+            paths.append(self._path(centres[i], target, params.lift_height))
         length = max(path.length for path in paths)
         n_steps = max(1, int(np.ceil(length / speed / cfg.timestep)))
         anchors = []

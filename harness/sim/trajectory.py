@@ -1,13 +1,17 @@
-"""Gripper paths: a half-ellipse arc from pick to place, sampled at uniform arc length.
+"""Gripper paths from pick to place, parametrised by arc length.
 
-Why an arc: lifting straight up, moving across at height and lowering drags the unmoved
-part of the cloth; a half-ellipse over the fold line lays the grasped part down the way a
-person folds (NOTES.md §6: markedly better folds in every simulator tried).
+Two shapes, one per `SimConfig.pick_place_style`:
+- `lift_move_lower_path` ("deng"): Deng et al.'s picker goes straight up, across at the
+  lift height and straight down. With a single grasped vertex it folds best of the two on
+  the protocol's oracle steps (benchmarks/pick_place_style.py).
+- `half_ellipse_path` ("arc"): with a multi-vertex grasp, lifting straight up, moving
+  across at height and lowering drags the unmoved part of the cloth; a half-ellipse over
+  the fold line lays the grasped part down the way a person folds.
 
-The grasped patch turns over with the fold (by the angle of the hand seen from the chord's
-midpoint, about the horizontal axis across the chord): a pinched corner pivots in the hand,
-and holding a multi-vertex patch rigidly level lands its vertices unmirrored, a spacing or
-two off their fold targets (measured: corner-to-centre 2.5 cm -> 0.07 cm).
+In the arc style the grasped patch turns over with the fold (by the angle of the hand seen
+from the chord's midpoint, about the horizontal axis across the chord): a pinched corner
+pivots in the hand, and holding a multi-vertex patch rigidly level lands its vertices
+unmirrored, a spacing or two off their fold targets (measured: corner-to-centre 2.5 cm -> 0.07 cm).
 """
 
 from __future__ import annotations
@@ -67,3 +71,16 @@ def half_ellipse_path(start: np.ndarray, end: np.ndarray, lift_height: float) ->
         axis = np.cross([0.0, 0.0, 1.0], d)
     return Path(points=points, cumulative=np.concatenate([[0.0], np.cumsum(seg)]),
                 flip_axis=axis, angles=angles)
+
+
+def lift_move_lower_path(start: np.ndarray, end: np.ndarray, lift_height: float) -> Path:
+    """Straight up by `lift_height` above the higher of start and end, straight across,
+    straight down to `end`: the picker path of Deng et al.'s pick-and-place. Nothing turns
+    over (the grasp is a single vertex, which has no orientation to keep)."""
+    start = np.asarray(start, dtype=np.float64)
+    end = np.asarray(end, dtype=np.float64)
+    top = max(float(start[2]), float(end[2])) + max(0.0, float(lift_height))
+    points = np.array([start, [start[0], start[1], top], [end[0], end[1], top], end])
+    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    return Path(points=points, cumulative=np.concatenate([[0.0], np.cumsum(seg)]),
+                flip_axis=np.array([1.0, 0.0, 0.0]), angles=np.zeros(len(points)))
