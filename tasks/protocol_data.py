@@ -2,10 +2,13 @@
 
 The protocol file (`tasks/data/deng_task_protocol.json`, keyed by their class names) is the
 single source of templates, direction words, keypoint maps, gammas, speeds and lift heights.
+Its top-level `source` entry is provenance, not a task: `protocol_source()` returns it and
+every other function here sees the five task entries only (where the data comes from, under
+which licence, and what we change: `tasks/data/README.md`).
 This module reads it through `importlib.resources` (so it works from a wheel) and fixes two
 things before any task sees a template list:
 
-* Exact duplicates inside one list (CornerFold's seen list holds 16 entries but only 11
+* Exact duplicates inside one list (CornerFold's seen list holds 16 entries but only 10
   distinct ones; TshirtFold's unseen sleeve list repeats "...to the centerline of the shirt.")
   are harmless for Deng's `random.choice` but would silently re-weight the choice. We keep the
   first occurrence, in file order, so the cleaned lists are deterministic.
@@ -59,14 +62,28 @@ class TemplateSet:
     duplicates_removed: tuple[str, ...]  # exact repeats dropped (from either list)
 
 
+#: The top-level key of the protocol file that holds its provenance rather than a task.
+SOURCE_KEY = "source"
+
+
 @functools.cache
-def _raw() -> dict[str, Any]:
+def _file() -> dict[str, Any]:
     text = resources.files("tasks").joinpath("data", PROTOCOL_FILE).read_text(encoding="utf-8")
     return json.loads(text)
 
 
+@functools.cache
+def _raw() -> dict[str, Any]:
+    return {key: entry for key, entry in _file().items() if key != SOURCE_KEY}
+
+
+def protocol_source() -> dict[str, Any]:
+    """The provenance entry of the protocol file (repositories, commits, licences), deep-copied."""
+    return copy.deepcopy(_file()[SOURCE_KEY])
+
+
 def raw_protocol() -> dict[str, Any]:
-    """The protocol file as parsed JSON (a deep copy: callers cannot corrupt the cache)."""
+    """The task entries of the protocol file, parsed (a deep copy: callers cannot corrupt it)."""
     return copy.deepcopy(_raw())
 
 
