@@ -12,7 +12,11 @@ import os
 import sys
 from pathlib import Path
 
+from harness.metrics import DEFAULT_RATE
+from tasks.registry import PAPER_EPISODES_PER_SPLIT as DEFAULT_EPISODES
+
 DEFAULT_CACHE = Path(os.environ.get("FOLD_HARNESS_CACHE", ".cache/fold-harness"))
+DEFAULT_DEMOS = 100  # demonstrations per task
 
 
 def _splits(text: str) -> tuple[str, ...]:
@@ -29,8 +33,9 @@ def _json_object(text: str) -> dict:
     return value
 
 
-def _common(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--task", required=True, help="task name (see `harness list`)")
+def _common(parser: argparse.ArgumentParser, task_required: bool = True) -> None:
+    parser.add_argument("--task", required=task_required,
+                        help="task name (see `harness list`), or `all` for every task")
     parser.add_argument("--preset", default="default",
                         help="simulator preset: default, or tiny for fast CPU smoke runs")
     parser.add_argument("--seed", type=int, default=0, help="first episode seed")
@@ -45,8 +50,12 @@ def _eval_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--method", required=True, help="method name (see `harness list`)")
     parser.add_argument("--split", default="si,usi,ut", type=_splits,
                         help="comma-separated evaluation splits (si, usi, ut)")
-    parser.add_argument("--episodes", type=int, default=10,
-                        help="episodes per split (the paper's protocol uses 50)")
+    parser.add_argument("--episodes", type=int, default=DEFAULT_EPISODES,
+                        help=f"episodes per split (default {DEFAULT_EPISODES}, the paper's)")
+    parser.add_argument("--rate", default=DEFAULT_RATE,
+                        help="rate in the printed row: success_rate (the paper's: every step, "
+                             "oracle steps included), method_step_success_rate, "
+                             "episode_success_rate")
     parser.add_argument("--out", type=Path, default=None,
                         help="result directory (default: runs/<method>-<task>-<preset>)")
     parser.add_argument("--method-config", type=_json_object, default={},
@@ -60,14 +69,19 @@ def build_parser() -> argparse.ArgumentParser:
 
     demos = sub.add_parser("demos", help="oracle demonstrations of the training split")
     _common(demos)
-    demos.add_argument("--episodes", type=int, default=100, help="training episodes")
+    demos.add_argument("--episodes", type=int, default=DEFAULT_DEMOS,
+                       help="training episodes (per task with --task all)")
     demos.add_argument("--out", type=Path, default=None, help="dataset directory (default: cache)")
 
-    train = sub.add_parser("train", help="train a method on a demonstration dataset")
+    train = sub.add_parser("train", help="train a method on demonstrations (one task or all)")
+    _common(train, task_required=False)
     train.add_argument("--method", required=True)
-    train.add_argument("--dataset", type=Path, required=True)
+    train.add_argument("--dataset", type=Path, default=None,
+                       help="a dataset from `harness demos` (default: the cached demos of "
+                            "--task, generated if missing)")
+    train.add_argument("--episodes", type=int, default=DEFAULT_DEMOS,
+                       help="demonstrations per task when --task builds them")
     train.add_argument("--out", type=Path, required=True, help="checkpoint directory")
-    train.add_argument("--seed", type=int, default=0)
 
     ev = sub.add_parser("eval", help="evaluate a method on a task's splits")
     _common(ev)
@@ -85,7 +99,8 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="demos (cached) + training + evaluation + table row")
     _common(run)
     _eval_args(run)
-    run.add_argument("--demos", type=int, default=100, help="training episodes for learners")
+    run.add_argument("--demos", type=int, default=DEFAULT_DEMOS,
+                     help="training demonstrations per task (cached; learners train on them)")
     return parser
 
 
@@ -109,30 +124,49 @@ def cmd_list() -> None:
         print(f"  {name:10s} {get_method(name).description}")
 
 
-def _eval_config(args: argparse.Namespace, checkpoint: str | None):
+def _eval_config(args: argparse.Namespace, task: str, out: Path, checkpoint: str | None):
     from harness.evaluation import EvalConfig
 
-    return EvalConfig(method=args.method, task=args.task, out=_default_out(args),
+    return EvalConfig(method=args.method, task=task, out=out,
                       splits=args.split, episodes=args.episodes, seed=args.seed,
                       sim_preset=args.preset, checkpoint=checkpoint, workers=args.workers,
                       method_config=args.method_config,
                       cache_dir=args.cache, progress=not args.no_progress)
 
 
-def cmd_eval(args: argparse.Namespace, checkpoint: str | None) -> dict:
-    from harness.evaluation import evaluate
-    from harness.tables import summary_row
+def _task_outs(args: argparse.Namespace) -> list[tuple[str, Path]]:
+    """(task, result directory) per evaluated task: `--task all` nests one per task."""
+    from tasks import ALL_TASKS, expand_tasks
 
-    summary = evaluate(_eval_config(args, checkpoint))
-    for split, stats in summary["splits"].items():
-        if stats["diverged_episodes"] or stats["reference_diverged_episodes"]:
-            print(f"warning: {split}: {stats['diverged_episodes']} episodes diverged (their lost "
-                  f"steps count as failures), {stats['reference_diverged_episodes']} oracle "
-                  "references diverged (those episodes are not scored); see records.jsonl",
-                  file=sys.stderr)
-    print(summary_row(summary))
-    print(f"summary: {_default_out(args) / 'summary.json'}")
-    return summary
+    tasks = expand_tasks(args.task)
+    base = _default_out(args)
+    if args.task == ALL_TASKS:
+        return [(task, base / task) for task in tasks]
+    return [(tasks[0], base)]
+
+
+def cmd_eval(args: argparse.Namespace, checkpoint: str | None) -> list[dict]:
+    """Evaluate on one task or on every task (`--task all`): one printed row per task."""
+    from harness.evaluation import evaluate
+    from harness.tables import summary_row, validate_rate
+
+    validate_rate(args.rate)
+    summaries = []
+    for task, out in _task_outs(args):
+        summary = evaluate(_eval_config(args, task, out, checkpoint))
+        for split, stats in summary["splits"].items():
+            if stats["diverged_episodes"] or stats["reference_diverged_episodes"]:
+                print(f"warning: {task} {split}: {stats['diverged_episodes']} episodes "
+                      f"diverged (their lost steps count as failures), "
+                      f"{stats['reference_diverged_episodes']} oracle references diverged "
+                      f"(those episodes are not scored); see {out / 'records.jsonl'}",
+                      file=sys.stderr)
+        summaries.append((summary, out))
+    for summary, _ in summaries:
+        print(summary_row(summary, args.rate))
+    for _, out in summaries:
+        print(f"summary: {out / 'summary.json'}")
+    return [summary for summary, _ in summaries]
 
 
 def cmd_demos(args: argparse.Namespace) -> Path:
@@ -146,15 +180,27 @@ def cmd_demos(args: argparse.Namespace) -> Path:
     return path
 
 
-def cmd_train(method_name: str, dataset: Path, out: Path, seed: int) -> Path:
+def cmd_train(args: argparse.Namespace) -> Path:
+    """Train on `--dataset`, or on the (cached) demonstrations of `--task` (one or all)."""
     from harness.data import DemoDataset
     from harness.methods.registry import get_method
+    from harness.records import write_json_atomic
 
-    method = get_method(method_name)
-    policy = method.train(DemoDataset(dataset), {}, seed)
-    policy.save(out)
-    print(f"checkpoint: {out}")
-    return out
+    method = get_method(args.method)
+    dataset = args.dataset
+    if dataset is None:
+        if args.task is None:
+            raise ValueError("train needs a dataset: give --dataset DIR, or --task NAME "
+                             "(a task, or all) to build or reuse its demonstrations")
+        dataset = cmd_demos(argparse.Namespace(**{**vars(args), "out": None}))
+    data = DemoDataset(dataset)
+    policy = method.train(data, {}, args.seed)
+    policy.save(args.out)
+    write_json_atomic(Path(args.out) / "training.json", {
+        "method": args.method, "seed": args.seed, "dataset": str(dataset),
+        "dataset_parameters": data.parameters})
+    print(f"checkpoint: {args.out}")
+    return args.out
 
 
 def cmd_render(args: argparse.Namespace) -> Path:
@@ -176,16 +222,22 @@ def cmd_render(args: argparse.Namespace) -> Path:
     return path
 
 
-def cmd_run(args: argparse.Namespace) -> dict:
+def cmd_run(args: argparse.Namespace) -> list[dict]:
+    """Demonstrations (cached) + training (learners) + evaluation, one row per task.
+
+    With `--task all` the method trains once on every task's demonstrations and the one
+    checkpoint is evaluated on every task, as Deng et al. and BiFold do.
+    """
     from harness.methods.registry import get_method
 
     method = get_method(args.method)
+    demo_args = argparse.Namespace(**{**vars(args), "episodes": args.demos, "out": None})
+    dataset = cmd_demos(demo_args)
     checkpoint = None
     if method.needs_training:
-        demo_args = argparse.Namespace(**{**vars(args), "episodes": args.demos, "out": None})
-        dataset = cmd_demos(demo_args)
-        checkpoint = str(cmd_train(args.method, dataset, _default_out(args) / "checkpoint",
-                                   args.seed))
+        train_args = argparse.Namespace(**{**vars(args), "dataset": dataset,
+                                           "out": _default_out(args) / "checkpoint"})
+        checkpoint = str(cmd_train(train_args))
     return cmd_eval(args, checkpoint)
 
 
@@ -199,7 +251,7 @@ def main(argv: list[str] | None = None) -> int:
         elif args.command == "demos":
             cmd_demos(args)
         elif args.command == "train":
-            cmd_train(args.method, args.dataset, args.out, args.seed)
+            cmd_train(args)
         elif args.command == "eval":
             cmd_eval(args, args.checkpoint)
         elif args.command == "render":

@@ -1,14 +1,20 @@
 """`harness demos`: oracle rollouts of the training split, written as a dataset.
 
-Training episodes use the `train` split only (seen sub-tasks, seen templates; the tasks
-package guarantees train and test episodes never coincide). Steps the plan marks as the
-method's are kept as demonstrations; the others (held-out sub-tasks the oracle performs
-to keep the sequence going) are dropped, as in Deng et al.'s dataset builder. A dataset
-is cached by its generation parameters, so `harness run` generates it once.
+Training episodes use the `train` split only (seen templates; every sub-task choice, the
+held-out ones included, as in Deng et al.'s generator; the tasks package guarantees train
+and test episodes never coincide). Steps the plan marks as the method's are kept as
+demonstrations; the flagged ones (held-out sub-tasks the oracle performs to keep the
+sequence going) are dropped, as in Deng's dataset builder. A demonstration counts toward
+the episode count even when all of its steps are dropped (docs/protocol.md).
+
+`task="all"` writes one dataset with `episodes` demonstrations of every task, in task then
+seed order: Deng and BiFold train one model on all five tasks (`All_{n}.pkl`). A dataset is
+cached by its generation parameters, so `harness run` generates it once.
 """
 
 from __future__ import annotations
 
+import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -26,10 +32,10 @@ from harness.episodes import RolloutResult, RolloutSpec, rollout
 from harness.sim.camera import Camera
 from harness.sim.config import get_preset
 from harness.sim.isolation import isolated_map
-from tasks import get_task
+from tasks import expand_tasks, get_task
 from tasks.plan import EpisodePlan
 
-DEMO_FORMAT = 1  # bump when what a demonstration contains changes meaning
+DEMO_FORMAT = 2  # 2: held-out choices drawn, as Deng's generator; multi-task `all`
 
 
 @dataclass(frozen=True)
@@ -45,7 +51,8 @@ class DemoConfig:
     progress: bool = True
 
     def parameters(self) -> dict:
-        return {"demo_format": DEMO_FORMAT, "task": self.task, "split": "train",
+        return {"demo_format": DEMO_FORMAT, "task": self.task,
+                "tasks": list(expand_tasks(self.task)), "split": "train",
                 "episodes": self.episodes, "seed": self.seed, "sim_preset": self.sim_preset,
                 "sim_config": asdict(get_preset(self.sim_preset)),
                 "camera": self.camera.to_dict()}
@@ -69,18 +76,18 @@ def _episode(plan: EpisodePlan, result: RolloutResult, camera: Camera) -> DemoEp
 
 def generate_demos(config: DemoConfig) -> Path:
     """The dataset's path: found in the cache (parameters checked) or generated now."""
-    task = get_task(config.task)
     parameters = config.parameters()
     path = config.out or dataset_path_for(config.cache_dir / "datasets", parameters)
     if path.exists():
         DemoDataset(path, expected_parameters=parameters)  # validates, or a clear error
         return path
-    plans = [task.plan("train", config.seed + e) for e in range(config.episodes)]
+    plans = [get_task(name).plan("train", config.seed + e)
+             for name in expand_tasks(config.task) for e in range(config.episodes)]
     specs = [RolloutSpec(plan=p, method="oracle", sim_preset=config.sim_preset,
                          camera=config.camera, state_cache=str(config.cache_dir / "states"),
                          keep_frames=True) for p in plans]
     pending: dict[int, RolloutResult] = {}
-    next_index, skipped = 0, []
+    next_index, skipped, untaught = 0, [], 0
     bar = tqdm(total=len(plans), desc=f"demos ({config.task})", unit="ep",
                disable=not config.progress)
     with DatasetWriter(path, parameters, software_versions()) as writer:
@@ -89,14 +96,21 @@ def generate_demos(config: DemoConfig) -> Path:
             pending[k] = result
             bar.update()
             while next_index in pending:
-                episode = _episode(plans[next_index], pending.pop(next_index), config.camera)
-                if episode is None:
-                    skipped.append(plans[next_index].seed)
+                plan, result = plans[next_index], pending.pop(next_index)
+                episode = _episode(plan, result, config.camera)
+                if not result.ok:
+                    skipped.append(f"{plan.task}/{plan.seed}")
+                elif episode is None:
+                    untaught += 1
                 else:
                     writer.add_episode(episode)
                 next_index += 1
     bar.close()
+    if untaught:
+        print(f"note: {untaught} of {len(plans)} demonstrations drew a held-out sub-task "
+              "whose steps are all flagged, so they teach nothing; they count toward "
+              "--episodes, as in Deng et al.'s dataset", file=sys.stderr)
     if skipped:
         print(f"warning: {len(skipped)} demo episodes diverged and were left out "
-              f"(seeds {skipped})")
+              f"({', '.join(skipped)})", file=sys.stderr)
     return path

@@ -54,6 +54,7 @@ class StepOutcome:
     positions_before: np.ndarray
     positions_after: np.ndarray
     frame: RenderedFrame | None = None  # the observation this step acted on
+    mask_after: np.ndarray | None = None  # the cloth mask after the step (mask IoU)
 
 
 @dataclass
@@ -106,8 +107,8 @@ def rollout(spec: RolloutSpec) -> RolloutResult:
         sim.load_cloth(mesh, appearance_seed=spec.plan.cloth.appearance_seed)
         result = RolloutResult(initial_positions=sim.positions(), steps=[])
         context: list[Keyframe] = []
+        frame = sim.render(spec.camera)  # after each step, the next one's observation
         for step in spec.plan.steps:
-            frame = sim.render(spec.camera)
             before = sim.positions()
             keypoints = mesh.keypoint_positions(before)
             by_method = step.method_acts
@@ -124,17 +125,19 @@ def rollout(spec: RolloutSpec) -> RolloutResult:
             except SimulationDiverged as err:
                 result.diverged, result.diverged_at_step = str(err), step.index
                 return result
+            acted_on, frame = frame, sim.render(spec.camera)
             result.steps.append(StepOutcome(
                 index=step.index, actor="method" if by_method else "oracle",
                 instruction=step.instruction, pick_px=arm.pick, place_px=arm.place,
                 pick_world=moves[0].pick, place_world=moves[0].place,
                 grasped=int(sum(len(g) for g in report.grasped_vertices)),
                 positions_before=before, positions_after=after,
-                frame=frame if spec.keep_frames else None,
+                frame=acted_on if spec.keep_frames else None, mask_after=frame.mask,
             ))
-            context.append(Keyframe(frame.rgb, frame.depth, frame.mask, step.instruction))
+            context.append(Keyframe(acted_on.rgb, acted_on.depth, acted_on.mask,
+                                    step.instruction))
         if spec.keep_frames:
-            result.final_frame = sim.render(spec.camera)
+            result.final_frame = frame
         return result
     finally:
         sim.close()

@@ -18,7 +18,7 @@ from tqdm import tqdm
 import harness
 from harness.episodes import RolloutResult, RolloutSpec, rollout
 from harness.methods.registry import get_method
-from harness.metrics import SUCCESS_THRESHOLD_M, mean_vertex_distance, summarise_split
+from harness.metrics import SUCCESS_THRESHOLD_M, mask_iou, mean_vertex_distance, summarise_split
 from harness.records import append_record, read_records, write_json_atomic
 from harness.references import (
     Reference,
@@ -32,12 +32,14 @@ from harness.sim.camera import Camera
 from harness.sim.config import get_preset
 from harness.sim.isolation import isolated_map
 from tasks.plan import EpisodePlan
-from tasks.registry import TEST_SPLITS, get_task
+from tasks.registry import PAPER_EPISODES_PER_SPLIT, TEST_SPLITS, get_task
 
 EVAL_SPLITS = TEST_SPLITS
 RECORDS = "records.jsonl"
 SUMMARY = "summary.json"
 RUN_CONFIG = "run.json"
+RECORD_FORMAT = 2  # 2: every step scored with its mask IoU; the three rates
+DEFAULT_EPISODES = PAPER_EPISODES_PER_SPLIT
 
 
 @dataclass(frozen=True)
@@ -46,7 +48,7 @@ class EvalConfig:
     task: str
     out: Path
     splits: tuple[str, ...] = EVAL_SPLITS
-    episodes: int = 10
+    episodes: int = DEFAULT_EPISODES
     seed: int = 0
     sim_preset: str = "default"
     camera: Camera = field(default_factory=Camera)
@@ -60,6 +62,7 @@ class EvalConfig:
     def identity(self) -> dict:
         """What makes two runs the same run (resuming into another one is refused)."""
         return {
+            "record_format": RECORD_FORMAT,
             "method": self.method, "task": self.task, "splits": list(self.splits),
             "episodes": self.episodes, "seed": self.seed, "sim_preset": self.sim_preset,
             "camera": self.camera.to_dict(), "checkpoint": self.checkpoint,
@@ -103,10 +106,15 @@ def score_episode(plan: EpisodePlan, episode: int, result: RolloutResult,
         outcome = done.get(step.index)
         error = None if outcome is None else mean_vertex_distance(
             outcome.positions_after, reference.positions_after[i])
+        iou = None
+        if outcome is not None and outcome.mask_after is not None \
+                and reference.mask_after is not None:
+            iou = mask_iou(outcome.mask_after, reference.mask_after[i])
         record["steps"].append({
             "index": step.index, "method_acts": step.method_acts,
             "instruction": step.instruction, "subtask": step.subtask,
             "error_m": error, "success": error is not None and error < threshold_m,
+            "mask_iou": iou,
             "grasped_vertices": None if outcome is None else outcome.grasped,
         })
     return record

@@ -18,13 +18,14 @@ from harness.data import parameters_digest
 from harness.episodes import RolloutResult, RolloutSpec
 from harness.sim.config import get_preset
 
-REFERENCE_FORMAT = 1
+REFERENCE_FORMAT = 2  # 2: the cloth mask after each step (mask IoU)
 
 
 @dataclass(frozen=True)
 class Reference:
     positions_after: np.ndarray  # (S, N, 3): the oracle's cloth after each step
     depth_after: np.ndarray  # (S, H, W) float32: subgoal frames for goal-conditioned methods
+    mask_after: np.ndarray | None = None  # (S, H, W) bool: the oracle's cloth mask
     diverged: str | None = None
 
 
@@ -60,7 +61,10 @@ def reference_from_rollout(result: RolloutResult) -> Reference:
         frames.append(result.final_frame)
     depth = (np.stack([f.depth for f in frames]).astype(np.float32) if frames
              else np.zeros((0, 1, 1), np.float32))
-    return Reference(positions_after=positions, depth_after=depth, diverged=result.diverged)
+    masks = (np.stack([s.mask_after for s in result.steps]).astype(bool) if result.steps
+             else np.zeros((0, 1, 1), bool))
+    return Reference(positions_after=positions, depth_after=depth, mask_after=masks,
+                     diverged=result.diverged)
 
 
 def load_reference(path: Path) -> Reference | None:
@@ -68,11 +72,13 @@ def load_reference(path: Path) -> Reference | None:
         return None
     with np.load(path, allow_pickle=False) as data:
         diverged = str(data["diverged"]) or None
-        return Reference(data["positions_after"], data["depth_after"], diverged)
+        return Reference(data["positions_after"], data["depth_after"], data["mask_after"],
+                         diverged)
 
 
 def save_reference(path: Path, reference: Reference) -> None:
     with atomic_write(path) as handle:
         np.savez_compressed(handle, positions_after=reference.positions_after,
                             depth_after=reference.depth_after,
+                            mask_after=reference.mask_after,
                             diverged=np.array(reference.diverged or ""))

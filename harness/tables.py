@@ -2,15 +2,33 @@
 
 from __future__ import annotations
 
+from harness.metrics import DEFAULT_RATE, RATES
+
 SPLIT_TITLES = {"si": "SI", "usi": "USI", "ut": "UT"}
+# what each rate averages over, for the count shown beside it
+_RATE_BASIS = {"success_rate": ("steps", "steps"),
+               "method_step_success_rate": ("method_steps", "method steps"),
+               "episode_success_rate": ("scored_episodes", "episodes")}
 
 
-def summary_row(summary: dict) -> str:
-    """One Markdown row: method, task, then success % and mean error per split."""
+def validate_rate(rate: str) -> str:
+    if rate not in RATES:
+        raise ValueError(f"unknown rate {rate!r}; valid rates: {', '.join(RATES)}")
+    return rate
+
+
+def _percent(value: float | None) -> str:
+    return "n/a" if value is None else f"{100 * value:.1f}%"
+
+
+def summary_row(summary: dict, rate: str = DEFAULT_RATE) -> str:
+    """One Markdown row: method, task, then the chosen rate and mean error per split."""
+    validate_rate(rate)
     cells = [summary["method"], summary["task"]]
     for split, stats in summary["splits"].items():
         error = stats["mean_error_m"]
         error_text = "n/a" if error is None else f"{1000 * error:.1f} mm"
-        cells.append(f"{SPLIT_TITLES.get(split, split)} {100 * stats['success_rate']:.1f}% "
-                     f"({stats['steps']} steps, err {error_text})")
+        count, unit = _RATE_BASIS[rate]
+        cells.append(f"{SPLIT_TITLES.get(split, split)} {_percent(stats[rate])} "
+                     f"({stats[count]} {unit}, err {error_text})")
     return "| " + " | ".join(cells) + " |"

@@ -11,9 +11,11 @@ Importing the package registers the five built-in unimanual tasks (tasks.unimanu
 from tasks import unimanual as _unimanual  # noqa: F401  (registers the built-in tasks)
 from tasks.plan import ClothSetup, EpisodePlan, StepPlan
 from tasks.registry import (
+    ALL_TASKS,
     SPLITS,
     TEST_SPLITS,
     Task,
+    expand_tasks,
     get_task,
     list_tasks,
     register_task,
@@ -22,12 +24,14 @@ from tasks.registry import (
 )
 
 __all__ = [
+    "ALL_TASKS",
     "SPLITS",
     "TEST_SPLITS",
     "ClothSetup",
     "EpisodePlan",
     "StepPlan",
     "Task",
+    "expand_tasks",
     "get_task",
     "list_tasks",
     "register_task",

@@ -23,6 +23,10 @@ from tasks.plan import EpisodePlan
 #: Splits: `train` (demonstrations), then the three evaluation settings of Table I.
 SPLITS: tuple[str, ...] = ("train", "si", "usi", "ut")
 TEST_SPLITS: tuple[str, ...] = ("si", "usi", "ut")
+#: Evaluation episodes per task and split in Deng et al.'s protocol (Table I's cells).
+PAPER_EPISODES_PER_SPLIT = 50
+#: The pseudo-task naming every registered task (multi-task training and evaluation).
+ALL_TASKS = "all"
 
 
 class Task(Protocol):
@@ -67,6 +71,19 @@ def get_task(name: str) -> Task:
     if name not in _INSTANCES:
         _INSTANCES[name] = _REGISTRY[name]()
     return _INSTANCES[name]
+
+
+def expand_tasks(name: str) -> tuple[str, ...]:
+    """The tasks a `--task` value names: one task, or every task for `ALL_TASKS`.
+
+    Deng et al. and BiFold train one model on all five tasks; `all` is that pseudo-task.
+    """
+    if name == ALL_TASKS:
+        return tuple(_REGISTRY)
+    if name not in _REGISTRY:
+        raise ValueError(f"unknown task {name!r}; valid tasks: "
+                         f"{', '.join([*_REGISTRY, ALL_TASKS])}")
+    return (name,)
 
 
 def validate_split(split: str) -> str:

@@ -11,10 +11,12 @@ a held-out sub-task.
 
 * si / usi: the method performs the seen steps, the oracle the held-out ones;
 * ut: the method performs only the held-out steps, the oracle all others;
-* train: the oracle performs every step; the seen steps are the demonstrations (Deng's
-  dataset builder drops flagged steps). Train episodes draw only seen sub-tasks where the
-  sub-task is a choice (Triangle, Half, Trousers), as DESIGN.md asks; Deng's generator also
-  drew held-out choices and kept their unflagged steps, which we do not.
+* train: the oracle performs every step; the unflagged steps are the demonstrations
+  (Deng's dataset builder drops flagged steps). Where the sub-task is a choice (Triangle,
+  Half, Trousers), train draws from every choice, the held-out ones included, as Deng's
+  demonstration generator does: a held-out Trousers "right" episode still teaches its
+  unflagged waist-to-hem step, and a held-out Triangle pair teaches nothing but still counts
+  as one of the n demonstrations (docs/protocol.md, "Training data").
 
 Per task (the sub-task vocabulary is the protocol's):
 
@@ -183,6 +185,16 @@ class UnimanualTask:
         seen = split != "usi"
         return fill(choose(rng, ts.seen if seen else ts.unseen), words), seen
 
+    def choices(self, split: str) -> list[Any]:
+        """The sub-task choices an episode of `split` draws from (Triangle, Trousers).
+
+        ut tests the held-out choices, si/usi the seen ones, and train draws from all of
+        them, as Deng's demonstration generator does.
+        """
+        if split == "train":
+            return [*self.protocol["seen_tasks"], *self.protocol["unseen_tasks"]]
+        return list(self.protocol["unseen_tasks" if split == "ut" else "seen_tasks"])
+
     def _check_canonical_frame(self, cloth: ClothSetup) -> None:
         if quarter_turns(cloth.rotation_deg) != 0:
             raise AssertionError(f"{self.name}: rotation {cloth.rotation_deg} needs relabelling")
@@ -217,9 +229,9 @@ class TriangleFold(UnimanualTask):
 
     def draw_steps(self, rng: random.Random, split: str, cloth: ClothSetup) -> list[StepDraft]:
         kp = grid_keypoint_for(cloth.rotation_deg)
-        held_out = split == "ut"
-        pairs = self.protocol["unseen_tasks" if held_out else "seen_tasks"]
+        pairs = self.choices(split)
         pair = pairs[rng.randrange(len(pairs))]
+        held_out = pair in self.protocol["unseen_tasks"]
         opposite = self.protocol["corner_pairs"]
         drafts = []
         for corner in pair:
@@ -263,12 +275,11 @@ class HalfFold(UnimanualTask):
         unseen = set(self.protocol["unseen_tasks"])
         pair_edges = [e for e in EDGE_LABELS if isinstance(act[e], list)]
         point_edges = [e for e in EDGE_LABELS if isinstance(act[e], int)]
-        held_out = split == "ut"
         combos = [
             (e, f)
             for e in pair_edges
             for f in point_edges
-            if bool({e, f} & unseen) == held_out
+            if split == "train" or bool({e, f} & unseen) == (split == "ut")
         ]
         edge, point_edge = combos[rng.randrange(len(combos))]
         drafts = []
@@ -325,7 +336,7 @@ class TrousersFold(UnimanualTask):
 
     def draw_steps(self, rng: random.Random, split: str, cloth: ClothSetup) -> list[StepDraft]:
         self._check_canonical_frame(cloth)
-        choices = self.protocol["unseen_tasks" if split == "ut" else "seen_tasks"]
+        choices = self.choices(split)
         side = choices[rng.randrange(len(choices))]
         held_out = side in self.protocol["unseen_tasks"]
         other = self.protocol["position_pairs"][side]

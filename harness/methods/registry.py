@@ -38,6 +38,7 @@ def _load_builtins() -> None:
     global _BUILTINS_LOADED
     if not _BUILTINS_LOADED:
         _BUILTINS_LOADED = True
+        import harness.methods.noop
         import harness.methods.oracle
         import harness.methods.random_policy  # noqa: F401
 

@@ -92,7 +92,7 @@ def test_plugin_package_is_listed_and_evaluated(tmp_path, shared_cache):
     assert run.returncode == 0, run.stderr
     summary = json.loads((tmp_path / "plugin" / "summary.json").read_text())
     assert summary["method"] == "centre"
-    assert summary["splits"]["ut"]["steps"] == 1
+    assert summary["splits"]["ut"]["method_steps"] == 1 and summary["splits"]["ut"]["steps"] == 4
 
     # a plugin that needs training: `run` chains demos, training, checkpoint and evaluation
     out = tmp_path / "learned"

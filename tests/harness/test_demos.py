@@ -28,9 +28,10 @@ def test_demo_dataset_is_deterministic_and_readable(tmp_path, shared_cache):
     for _, _, step in data.steps():
         assert step.subtask not in unseen
         assert step.rgb.shape == (224, 224, 3) and step.mask.any()
-        # the picked pixel lies on the cloth the step saw (oracle picks keypoints)
+        # the picked pixel lies on the cloth the step saw (oracle picks keypoints), within
+        # 2 px (7 mm from 1.0 m): a garment's corner vertex can sit on the outline's edge
         u, v = np.floor(step.pick_px).astype(int)
-        assert step.mask[max(v - 1, 0):v + 2, max(u - 1, 0):u + 2].any()
+        assert step.mask[max(v - 2, 0):v + 3, max(u - 2, 0):u + 3].any()
         assert not np.allclose(step.positions_before, step.positions_after)
 
 

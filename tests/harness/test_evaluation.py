@@ -31,8 +31,9 @@ def test_oracle_replays_itself_on_every_split(task, tmp_path, shared_cache):
 @pytest.mark.parametrize("task", ["corner", "half", "tshirt"])
 def test_random_policy_fails(task, tmp_path, shared_cache):
     summary = evaluate(_config(tmp_path, shared_cache, task=task, method="random"))
-    steps = sum(s["steps"] for s in summary["splits"].values())
-    successes = sum(s["success_rate"] * s["steps"] for s in summary["splits"].values())
+    steps = sum(s["method_steps"] for s in summary["splits"].values())
+    successes = sum(s["method_step_success_rate"] * s["method_steps"]
+                    for s in summary["splits"].values())
     assert steps > 0
     assert successes / steps <= 0.2, summary["splits"]
     assert all(s["mean_error_m"] > 0.02 for s in summary["splits"].values())

@@ -46,7 +46,10 @@ def test_summary_counts_lost_steps_as_failures():
             {"method_acts": True, "error_m": None, "success": False}]},
     ]
     stats = summarise_split(records)
-    assert stats["steps"] == 2
-    assert stats["success_rate"] == 0.5
-    assert stats["mean_error_m"] == pytest.approx(0.001)
+    assert (stats["steps"], stats["method_steps"]) == (3, 2)
+    assert stats["success_rate"] == pytest.approx(1 / 3)
+    assert stats["method_step_success_rate"] == 0.5
+    assert stats["episode_success_rate"] == 0.5
+    assert stats["mean_error_m"] == pytest.approx(0.2505)
+    assert stats["method_step_mean_error_m"] == pytest.approx(0.001)
     assert stats["diverged_episodes"] == 1

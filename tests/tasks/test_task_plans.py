@@ -47,7 +47,8 @@ def test_plans_are_well_formed(name: str, plans: PlanCache) -> None:
             assert all(abs(s) <= 0.02 for s in plan.cloth.shift_m)
             if split != "train":  # Deng's evaluation rotates the cloth but never shifts it
                 assert plan.cloth.shift_m == (0.0, 0.0)
-            assert plan.subtask and any(s.method_acts for s in plan.steps)
+            if split != "train":  # a train episode of a held-out choice may teach nothing
+                assert plan.subtask and any(s.method_acts for s in plan.steps)
             for i, step in enumerate(plan.steps):
                 assert step.index == i
                 assert 0 <= step.pick_keypoint < n_keypoints
@@ -141,14 +142,21 @@ def test_train_uses_only_seen_subtasks_and_templates(
             assert not step.unseen_subtask
 
 
-def test_train_never_draws_a_held_out_choice(plans: PlanCache) -> None:
-    """Triangle, Half and Trousers choose their sub-task: train draws only seen choices."""
+def test_train_draws_held_out_choices_as_deng_does(plans: PlanCache) -> None:
+    """Triangle, Half and Trousers choose their sub-task: train draws every choice, and a
+    held-out choice's flagged steps are not demonstrations (its unflagged ones are)."""
     triangle = get_task("triangle")
     pairs = {"+".join(s.subtask for s in p.steps) for p in plans["triangle", "train"]}
-    assert pairs == set(triangle.seen_subtasks)  # type: ignore[attr-defined]
-    assert all(p.steps[0].subtask != "down" for p in plans["half", "train"])
-    assert all(p.steps[2].subtask != "down" for p in plans["half", "train"])
-    assert {p.steps[0].subtask for p in plans["trousers", "train"]} == {"left"}
+    assert pairs == set(triangle.seen_subtasks) | set(triangle.unseen_subtasks)  # type: ignore[attr-defined]
+    empty = [p for p in plans["triangle", "train"] if not p.method_steps()]
+    assert empty and all(
+        "+".join(s.subtask for s in p.steps) in triangle.unseen_subtasks  # type: ignore[attr-defined]
+        for p in empty)
+    assert any(s.subtask == "down" for p in plans["half", "train"] for s in p.steps)
+    trousers = {p.steps[0].subtask: p for p in plans["trousers", "train"]}
+    assert set(trousers) == {"left", "right"}
+    right = trousers["right"]
+    assert [s.method_acts for s in right.steps] == [False, False, True]  # waist step taught
 
 
 @pytest.mark.parametrize("name", TASKS)

@@ -1,0 +1,48 @@
+"""The do-nothing floor: pick a cloth pixel and place it on the same pixel.
+
+The metric averages over every vertex, so a step that moves a small part of the cloth
+(a corner fold moves about an eighth of it) can stay under the 12.5 mm threshold when the
+method does nothing at all. `noop` measures that floor; the README shows it beside every
+table (see "What success means here").
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from harness.methods.base import Method, Policy
+from harness.methods.registry import register_method
+from harness.types import Action, Observation
+
+
+class NoopPolicy(Policy):
+    """Grasp a seeded random cloth pixel and put it back where it was."""
+
+    def __init__(self, seed: int) -> None:
+        self.seed = seed
+        self.rng = np.random.default_rng(seed)
+
+    def reset(self) -> None:
+        self.rng = np.random.default_rng(self.seed)
+
+    def act(self, observation: Observation) -> Action:
+        rows, cols = np.nonzero(observation.mask)
+        h, w = observation.mask.shape
+        if len(rows) == 0:
+            pixel = (w / 2.0, h / 2.0)
+        else:
+            i = int(self.rng.integers(len(rows)))
+            pixel = (cols[i] + 0.5, rows[i] + 0.5)
+        return Action.single(pixel, pixel)
+
+
+@register_method("noop")
+class Noop(Method):
+    description = "the floor: picks a cloth pixel and places it on the same pixel"
+
+    def build(self, config: dict[str, Any], seed: int) -> Policy:
+        if config:
+            raise ValueError(f"unknown noop config {sorted(config)}; noop takes no options")
+        return NoopPolicy(seed)
