@@ -104,3 +104,18 @@ def test_plugin_package_is_listed_and_evaluated(tmp_path, shared_cache):
     saved = json.loads((out / "checkpoint" / "policy.json").read_text())
     assert saved["policy"] == "mean_place" and len(saved["config"]["place_px"]) == 2
     assert json.loads((out / "summary.json").read_text())["checkpoint"] == str(out / "checkpoint")
+
+    # one model on all five tasks (`train --task all`), evaluated on one task by checkpoint
+    multi = tmp_path / "multi"
+    train = _harness("train", "--method", "mean_place", "--task", "all", "--episodes", "1",
+                     "--preset", "tiny", "--out", str(multi), "--cache", str(shared_cache),
+                     "--no-progress", env=env)
+    assert train.returncode == 0, train.stderr
+    trained_on = json.loads((multi / "training.json").read_text())["dataset_parameters"]
+    assert trained_on["tasks"] == ["corner", "triangle", "half", "tshirt", "trousers"]
+    run = _harness("eval", "--method", "mean_place", "--task", "half", "--checkpoint",
+                   str(multi), "--split", "si", "--episodes", "1", "--preset", "tiny",
+                   "--out", str(tmp_path / "multi-eval"), "--cache", str(shared_cache),
+                   "--no-progress", env=env)
+    assert run.returncode == 0, run.stderr
+    assert "| mean_place | half |" in run.stdout
