@@ -4,24 +4,25 @@ Two families share one entry point, `make_cloth_mesh`:
 
 - "square" / "rectangle": a regular grid (3x3 keypoint grid, `row*3+col`, 0 = top-left);
 - "tshirt" / "trousers" / "skirt" / "top": a 2D outline from `outlines.py`, scaled to
-  (width, height), resampled to the target edge length and triangulated by Triangle into
-  well-shaped triangles (min angle 30 deg away from sharp outline corners). 8 keypoints per
-  garment; their numbering, and why, is documented in `harness.sim.outlines`.
+  (width, height), resampled to the target edge length and triangulated by
+  `harness.sim.polygon_mesher` (scipy's Delaunay, permissively licensed) into well-shaped
+  triangles (min angle 30 deg where the outline allows it). 8 keypoints per garment; their
+  numbering, and why, is documented in `harness.sim.outlines`.
 
 `vertices_per_side` means the same for both families: the target edge length is
 max(width, height) / (vertices_per_side - 1), so a garment and a grid cloth of the same
 extent and resolution have comparable edge lengths (and so comparable physics time steps
 and costs). Output is deterministic: the same arguments give identical arrays, because
-Triangle is deterministic given the same input and we feed it the same input.
+the mesher uses no random numbers and a fixed number of iterations.
 """
 
 from __future__ import annotations
 
 import numpy as np
-import triangle
 
 from harness.sim.mesh import ClothMesh
 from harness.sim.outlines import GARMENT_OUTLINES, Outline
+from harness.sim.polygon_mesher import check_mesh, triangulate_polygon
 
 GRID_KEYPOINT_NAMES = (
     "top_left", "top_middle", "top_right",
@@ -32,11 +33,6 @@ GRID_KINDS: tuple[str, ...] = ("square", "rectangle")
 GARMENT_KINDS: tuple[str, ...] = tuple(GARMENT_OUTLINES)
 CLOTH_KINDS: tuple[str, ...] = GRID_KINDS + GARMENT_KINDS
 
-MIN_ANGLE_DEG = 30.0
-# Triangle's max area, relative to an equilateral triangle of the target edge length:
-# quality refinement leaves most triangles well below the cap, so a cap a little above the
-# equilateral area gives edge lengths near the target.
-_AREA_FACTOR = 1.2
 _MAX_TURN_DEG = 20.0
 
 
@@ -90,7 +86,7 @@ def resample_outline(points: np.ndarray, fixed: np.ndarray, edge_length: float) 
     Fixed vertices (corners, keypoints) are kept exactly; between two consecutive fixed
     vertices the polyline is cut into round(length / edge_length) equal arc-length pieces
     (at least 1, and on a curve at least one per `_MAX_TURN_DEG` of turning, so that a
-    coarse mesh keeps its neckline's shape and area). Without this, Triangle would keep
+    coarse mesh keeps its neckline's shape and area). Without this, the mesher would keep
     every curve sample and every long straight edge as given, leaving boundary edges far
     from the interior's size.
     """
@@ -113,7 +109,11 @@ def resample_outline(points: np.ndarray, fixed: np.ndarray, edge_length: float) 
 
 
 def garment_mesh(kind: str, width: float, height: float, vertices_per_side: int) -> ClothMesh:
-    """A triangulated garment of extent (width, height); see the module docstring."""
+    """A triangulated garment of extent (width, height); see the module docstring.
+
+    The first `metadata["num_boundary_vertices"]` vertices are the outline in order: the
+    resampled outline, plus midpoints the mesher inserted on some edges of thin regions.
+    """
     outline = _outline(kind)
     if vertices_per_side < 3:
         raise ValueError(f"vertices_per_side must be >= 3, got {vertices_per_side}")
@@ -123,28 +123,18 @@ def garment_mesh(kind: str, width: float, height: float, vertices_per_side: int)
     edge = max(width, height) / (vertices_per_side - 1)
     boundary = resample_outline(outline.points * scale, outline.fixed, edge)
     keypoints_xy = outline.keypoints * scale
-    interior = np.array([p for p in keypoints_xy
-                         if not np.any(np.all(np.isclose(boundary, p, atol=1e-12), axis=1))])
+    on_boundary = np.array([np.any(np.all(np.isclose(boundary, p, atol=1e-12), axis=1))
+                            for p in keypoints_xy])
+    xy, faces, boundary = triangulate_polygon(boundary, keypoints_xy[~on_boundary], edge)
     nb = len(boundary)
-    segments = np.stack([np.arange(nb), (np.arange(nb) + 1) % nb], axis=1)
-    pslg = {"vertices": boundary if interior.size == 0 else np.vstack([boundary, interior]),
-            "segments": segments}
-    max_area = _AREA_FACTOR * np.sqrt(3.0) / 4.0 * edge**2
-    # p: polygon (PSLG); q: min angle; a: max area; Q: quiet. Boundary segments may still
-    # be split where quality needs it (forbidding that, flag Y, left 15-20 deg angles
-    # beside short neckline edges); input vertices, keypoints included, are always kept.
-    result = triangle.triangulate(pslg, f"pq{MIN_ANGLE_DEG:g}a{max_area:.12g}Q")
-    xy = np.asarray(result["vertices"], dtype=np.float64)
-    faces = np.asarray(result["triangles"], dtype=np.int64)
-    faces = _counter_clockwise(xy, faces)
+    check_mesh(xy, faces, nb)
     keypoints = np.array([_vertex_at(xy, p) for p in keypoints_xy], dtype=np.int64)
     vertices = np.column_stack([xy, np.zeros(len(xy))])
     uv = xy / scale + 0.5
     nocs = np.column_stack([uv, np.full(len(xy), 0.5)])
     return ClothMesh(kind=kind, vertices=vertices, faces=faces, keypoints=keypoints,
                      keypoint_names=outline.keypoint_names, nocs=nocs, uvs=uv.copy(),
-                     metadata={"edge_length": edge, "num_boundary_vertices": nb,
-                               "min_angle_deg": MIN_ANGLE_DEG})
+                     metadata={"edge_length": edge, "num_boundary_vertices": nb})
 
 
 def make_cloth_mesh(kind: str, width: float, height: float, vertices_per_side: int) -> ClothMesh:
@@ -176,18 +166,8 @@ def _curve_pieces(chain: np.ndarray) -> int:
     return int(np.ceil(turn / np.deg2rad(_MAX_TURN_DEG) - 1e-9))
 
 
-def _counter_clockwise(xy: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Faces reordered where needed so that every triangle is counter-clockwise from +z."""
-    a, b, c = xy[faces[:, 0]], xy[faces[:, 1]], xy[faces[:, 2]]
-    cross = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
-    out = faces.copy()
-    flip = cross < 0
-    out[flip] = out[flip][:, [0, 2, 1]]
-    return out
-
-
 def _vertex_at(xy: np.ndarray, point: np.ndarray) -> int:
-    """Index of the mesh vertex at `point` (keypoints are input vertices, so exact)."""
+    """Index of the mesh vertex at `point` (keypoints are fixed mesher inputs, so exact)."""
     d = np.linalg.norm(xy - point, axis=1)
     i = int(np.argmin(d))
     if d[i] > 1e-9:

@@ -1,4 +1,4 @@
-"""Garment meshes: shape, keypoint placement, triangle quality, determinism."""
+"""Garment meshes: shape, keypoint placement, triangle quality, conformity, determinism."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from harness.sim.garments import (
     GARMENT_KINDS,
     cloth_kinds,
     make_cloth_mesh,
+    resample_outline,
     scaled_outline,
 )
 from harness.sim.outlines import GARMENT_OUTLINES
@@ -82,7 +83,45 @@ def test_faces_counter_clockwise_from_above(garment):
 
 
 def test_triangle_quality(garment):
-    assert _min_angle_deg(garment[0]) >= 20.0
+    # the mesher refines to 30 deg (as Triangle did); a little slack for rounding
+    assert _min_angle_deg(garment[0]) >= 29.5
+
+
+def _edge_triangle_counts(mesh) -> dict[tuple[int, int], int]:
+    f = mesh.faces
+    pairs = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+    edges, counts = np.unique(pairs, axis=0, return_counts=True)
+    return {(int(a), int(b)): int(c) for (a, b), c in zip(edges, counts, strict=True)}
+
+
+def test_conforms_to_the_outline(garment):
+    """The first `num_boundary_vertices` vertices are the outline in order; every outline
+    edge is a mesh edge with one triangle, and no other edge is on the border."""
+    mesh = garment[0]
+    nb = mesh.metadata["num_boundary_vertices"]
+    counts = _edge_triangle_counts(mesh)
+    outline = {tuple(sorted((i, (i + 1) % nb))) for i in range(nb)}
+    assert all(counts.get(e) == 1 for e in outline)
+    assert {e for e, c in counts.items() if c == 1} == outline
+    assert max(counts.values()) == 2  # manifold
+    # one piece without holes: a disc has Euler characteristic 1
+    assert mesh.num_vertices - len(counts) + len(mesh.faces) == 1
+
+
+def test_boundary_keeps_the_resampled_outline(garment):
+    """Every resampled outline vertex is a boundary vertex, in order; vertices the mesher
+    added to the boundary lie on an outline edge."""
+    mesh, w, h, n = garment
+    outline = GARMENT_OUTLINES[mesh.kind]()
+    resampled = resample_outline(outline.points * [w, h], outline.fixed, max(w, h) / (n - 1))
+    border = mesh.vertices[:mesh.metadata["num_boundary_vertices"], :2]
+    where = [int(np.flatnonzero(np.all(border == p, axis=1))[0]) for p in resampled]
+    assert where == sorted(where) and where[0] == 0
+    for k, (i, j) in enumerate(zip(where, [*where[1:], len(border)], strict=True)):
+        a, b = resampled[k], resampled[(k + 1) % len(resampled)]
+        for q in border[i + 1:j]:
+            cross = (b[0] - a[0]) * (q[1] - a[1]) - (b[1] - a[1]) * (q[0] - a[0])
+            assert abs(cross) < 1e-12 and 0 < np.dot(q - a, b - a) < np.dot(b - a, b - a)
 
 
 def test_area_matches_outline(garment):
