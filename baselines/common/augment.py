@@ -1,0 +1,134 @@
+"""Augmentation that moves pixel labels with the images: small rotations and shifts.
+
+A pure function of its inputs and a seed (nothing is mutated, no global RNG is touched),
+so a Dataset can call it from any worker and get the same sample for the same seed.
+
+One rigid transform is drawn per sample, a rotation about the image centre of up to
+`max_rotation_deg` (default 5) and a shift of up to `max_shift_px` (default 5) per axis,
+and applied to every image of a stack (the frame, its context keyframes and subgoals) and
+to the pixel labels. Points use the package's pixel convention and rotation sense
+(baselines/common/heatmaps.py): (u, v) = (column, row) with pixel centres at +0.5, and a
+positive angle turns content counter-clockwise as displayed.
+
+Images are resampled with `torch.nn.functional.grid_sample`, by dtype:
+    uint8 (RGB)     bilinear, rounded back to uint8, edge pixels repeated outside
+    float (depth)   nearest, edge pixels repeated outside
+    bool (masks)    nearest, False outside
+Depth is resampled nearest, not bilinear: blending a cloth edge with the table would
+invent depths at neither surface (flying pixels), which the harness would then turn into
+pick heights. Repeating the edge fills the uncovered border with the table, which is what
+surrounds the cloth in every frame.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from baselines.common.heatmaps import ccw_rotation
+
+__all__ = ["Augmented", "augment", "draw_transform", "transform_images", "transform_points"]
+
+
+@dataclass(frozen=True)
+class Augmented:
+    """The augmented images (same order, shapes and dtypes as given), the moved points,
+    and the transform that was drawn (to log, or to replay with `transform_*`)."""
+
+    images: tuple[np.ndarray, ...]
+    points_uv: np.ndarray
+    angle_deg: float
+    shift_uv: tuple[float, float]
+
+
+def draw_transform(rng: np.random.Generator | int, max_rotation_deg: float = 5.0,
+                   max_shift_px: float = 5.0) -> tuple[float, tuple[float, float]]:
+    """(angle_deg, (du, dv)) drawn uniformly from [-max, max] each."""
+    rng = np.random.default_rng(rng)
+    angle = float(rng.uniform(-max_rotation_deg, max_rotation_deg))
+    du, dv = rng.uniform(-max_shift_px, max_shift_px, size=2)
+    return angle, (float(du), float(dv))
+
+
+def _forward_matrix(angle_deg: float, shift_uv: Sequence[float], height: int,
+                    width: int) -> np.ndarray:
+    """The 2x3 pixel-space map p -> R (p - c) + c + shift, c the image centre."""
+    rot = ccw_rotation(angle_deg).numpy()
+    centre = np.array([width / 2.0, height / 2.0])
+    return np.concatenate([rot, (centre - rot @ centre + np.asarray(shift_uv))[:, None]], 1)
+
+
+def transform_points(points_uv: np.ndarray, angle_deg: float, shift_uv: Sequence[float],
+                     height: int, width: int) -> np.ndarray:
+    """(..., 2) points moved by the rotation about the image centre, then the shift."""
+    pts = np.asarray(points_uv, dtype=np.float64)
+    m = _forward_matrix(angle_deg, shift_uv, height, width)
+    return (pts @ m[:, :2].T + m[:, 2]).astype(np.float32)
+
+
+def _theta(angle_deg: float, shift_uv: Sequence[float], height: int,
+           width: int) -> torch.Tensor:
+    """`affine_grid` theta: output grid coordinates -> input grid coordinates, the inverse
+    of the forward pixel map conjugated by pixel <-> grid scaling (x = 2u / W - 1)."""
+    m = np.vstack([_forward_matrix(angle_deg, shift_uv, height, width), [0.0, 0.0, 1.0]])
+    to_grid = np.array([[2.0 / width, 0.0, -1.0], [0.0, 2.0 / height, -1.0], [0, 0, 1.0]])
+    theta = to_grid @ np.linalg.inv(m) @ np.linalg.inv(to_grid)
+    return torch.from_numpy(theta[:2]).to(torch.float64)[None]
+
+
+def _resample(image: np.ndarray, theta: torch.Tensor) -> np.ndarray:
+    h, w = image.shape[:2]
+    if image.dtype == np.bool_:
+        mode, padding = "nearest", "zeros"
+    elif image.dtype == np.uint8:
+        mode, padding = "bilinear", "border"
+    elif image.dtype.kind == "f":
+        mode, padding = "nearest", "border"
+    else:
+        raise ValueError(f"cannot augment a {image.dtype} image (uint8, float or bool only)")
+    x = torch.from_numpy(np.ascontiguousarray(image)).to(torch.float64)
+    chw = x.reshape(h, w, -1).permute(2, 0, 1)[None]
+    grid = F.affine_grid(theta, [1, chw.shape[1], h, w], align_corners=False)
+    out = F.grid_sample(chw, grid, mode=mode, padding_mode=padding, align_corners=False)
+    out = out[0].permute(1, 2, 0).reshape(image.shape).numpy()
+    if image.dtype == np.bool_:
+        return out > 0.5
+    if image.dtype == np.uint8:
+        return np.clip(np.rint(out), 0, 255).astype(np.uint8)
+    return out.astype(image.dtype)
+
+
+def transform_images(images: Sequence[np.ndarray], angle_deg: float,
+                     shift_uv: Sequence[float]) -> tuple[np.ndarray, ...]:
+    """Every (H, W) or (H, W, C) image resampled under the same rotation and shift."""
+    if not images:
+        return ()
+    h, w = images[0].shape[:2]
+    for i, im in enumerate(images):
+        if im.shape[:2] != (h, w):
+            raise ValueError(f"image {i} is {im.shape[:2]}, image 0 {(h, w)}")
+    theta = _theta(angle_deg, shift_uv, h, w)
+    return tuple(_resample(im, theta) for im in images)
+
+
+def augment(images: Sequence[np.ndarray], points_uv: np.ndarray,
+            rng: np.random.Generator | int, *, max_rotation_deg: float = 5.0,
+            max_shift_px: float = 5.0) -> Augmented:
+    """Draw one rotation and shift from `rng` (a seed or a Generator) and apply it to all
+    `images` ((H, W) or (H, W, C) each, same H and W) and to `points_uv` ((..., 2)).
+
+    Labels that leave the image are returned as they are (outside [0, W) x [0, H)); the
+    caller decides whether to redraw or drop the sample (`gaussian_target` refuses them).
+    """
+    angle, shift = draw_transform(rng, max_rotation_deg, max_shift_px)
+    if images:
+        h, w = images[0].shape[:2]
+    else:
+        raise ValueError("augment needs at least one image (its size defines the centre)")
+    return Augmented(images=transform_images(images, angle, shift),
+                     points_uv=transform_points(points_uv, angle, shift, h, w),
+                     angle_deg=angle, shift_uv=shift)

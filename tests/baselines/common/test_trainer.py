@@ -1,0 +1,134 @@
+"""baselines/common/trainer.py: seeded, resumable bit for bit on CPU, logged, guarded."""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import replace
+
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("safetensors")
+
+from torch.utils.data import TensorDataset  # noqa: E402
+
+from baselines.common.checkpoint import read_checkpoint  # noqa: E402
+from baselines.common.trainer import (  # noqa: E402
+    TrainerConfig,
+    TrainingError,
+    seed_everything,
+    train,
+)
+
+CONFIG = TrainerConfig(epochs=2, batch_size=8, lr=1e-2, seed=3, device="cpu", log_every=2,
+                       progress=False)
+
+
+def _data():
+    g = torch.Generator().manual_seed(0)
+    x = torch.randn(44, 1, 6, 6, generator=g)
+    y = (x.mean((1, 2, 3)) > 0).long()
+    return TensorDataset(x[:36], y[:36]), TensorDataset(x[36:], y[36:])
+
+
+def _model() -> torch.nn.Module:
+    seed_everything(0)
+    return torch.nn.Sequential(torch.nn.Conv2d(1, 4, 3), torch.nn.ReLU(), torch.nn.Flatten(),
+                               torch.nn.Dropout(0.3), torch.nn.Linear(64, 2))
+
+
+def _loss(model, batch):
+    x, y = batch
+    return torch.nn.functional.cross_entropy(model(x), y)
+
+
+def _log(out) -> list[list[str]]:
+    with open(out / "log.csv", newline="") as handle:
+        return list(csv.reader(handle))
+
+
+def _run(out, config=CONFIG, model=None, loss=_loss, **kw):
+    model = model if model is not None else _model()
+    train_ds, val_ds = _data()
+    return model, train(model, loss, train_ds, val_ds, config, out, data_digest="digest-1",
+                        model_config={"width": 4}, **kw)
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    out = tmp_path_factory.mktemp("straight")
+    model, result = _run(out)
+    return out, model, result
+
+
+def _crash_in_epoch_two(model, batch):
+    if not model.training:
+        return _loss(model, batch)
+    _crash_in_epoch_two.calls += 1
+    if _crash_in_epoch_two.calls > 7:  # 5 steps per epoch: dies at step 3 of epoch 2
+        raise KeyboardInterrupt
+    return _loss(model, batch)
+
+
+@pytest.mark.parametrize("interruption", ["after epoch 1", "killed in epoch 2"])
+def test_resume_equals_an_uninterrupted_run_bit_for_bit(tmp_path, uninterrupted, interruption):
+    out0, model0, result0 = uninterrupted
+    if interruption == "after epoch 1":
+        _run(tmp_path, replace(CONFIG, epochs=1))
+    else:
+        _crash_in_epoch_two.calls = 0
+        with pytest.raises(KeyboardInterrupt):
+            _run(tmp_path, loss=_crash_in_epoch_two)
+        assert len(_log(tmp_path)) > len(_log(out0)) // 2  # epoch 2 had logged rows
+    model = _model()
+    torch.nn.init.zeros_(model[0].weight)  # whatever it starts as, resume loads epoch 1
+    _, result = _run(tmp_path, model=model, resume=True)
+    assert result.resumed_from == 1 and result.epochs_completed == 2
+    s0, s1 = model0.state_dict(), model.state_dict()
+    assert all(torch.equal(s0[k], s1[k]) for k in s0)
+    assert _log(tmp_path) == _log(out0)
+    assert result.train_losses == result0.train_losses
+    assert result.val_losses == result0.val_losses
+
+
+def test_logs_checkpoint_and_progress(uninterrupted, capsys):
+    out, _, result = uninterrupted
+    rows = _log(out)
+    assert rows[0] == ["epoch", "step", "train_loss", "val_loss"]
+    # 36 samples / 8 = 5 steps an epoch: a row every 2 steps, then the epoch's summary
+    assert [(r[0], r[1], r[3] != "") for r in rows[1:]] == [
+        ("1", "2", False), ("1", "4", False), ("1", "5", True),
+        ("2", "6", False), ("2", "8", False), ("2", "10", False), ("2", "10", True)]
+    assert [float(r[3]) for r in rows[1:] if r[3]] == result.val_losses
+    assert result.train_losses[1] < result.train_losses[0]
+    info = read_checkpoint(result.checkpoint)
+    assert info.epoch == 2 and info.data_digest == "digest-1"
+    assert info.config["model"] == {"width": 4} and info.config["trainer"]["lr"] == 1e-2
+    pytest.importorskip("tensorboard")
+    assert any(p.name.startswith("events.out.tfevents") for p in (out / "tb").iterdir())
+
+
+def test_progress_bar_and_determinism_setting_restored(tmp_path, capsys):
+    assert not torch.are_deterministic_algorithms_enabled()
+    _run(tmp_path, replace(CONFIG, epochs=1, progress=True))
+    assert "epoch 1/1" in capsys.readouterr().err
+    assert not torch.are_deterministic_algorithms_enabled()
+
+
+def test_resume_refuses_other_data_or_config_in_one_line(tmp_path):
+    _run(tmp_path, replace(CONFIG, epochs=1))
+    train_ds, val_ds = _data()
+    with pytest.raises(TrainingError, match="data digest-1, this run has digest-2"):
+        train(_model(), _loss, train_ds, val_ds, CONFIG, tmp_path, "digest-2",
+              model_config={"width": 4}, resume=True)
+    with pytest.raises(TrainingError, match=r"config differs in model\.width, trainer\.lr$"
+                       r"|config differs in model\.width, trainer\.lr \("):
+        train(_model(), _loss, train_ds, val_ds, replace(CONFIG, lr=0.5), tmp_path,
+              "digest-1", model_config={"width": 5}, resume=True)
+    with pytest.raises(TrainingError, match="already holds a checkpoint"):
+        _run(tmp_path)
+
+
+def test_a_non_finite_loss_stops_training(tmp_path):
+    with pytest.raises(TrainingError, match="loss is nan at epoch 1, step 1"):
+        _run(tmp_path, loss=lambda model, batch: _loss(model, batch) * float("nan"))
