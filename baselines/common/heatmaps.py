@@ -177,6 +177,12 @@ def soft_argmax(heatmap: torch.Tensor, temperature: float = 1.0) -> torch.Tensor
 # -- CLIPort transport ---------------------------------------------------------------------
 
 
+def _cpu64(values: Sequence[float] | torch.Tensor) -> torch.Tensor:
+    if isinstance(values, torch.Tensor):
+        return values.detach().to("cpu", torch.float64)
+    return torch.tensor(values, dtype=torch.float64)
+
+
 def rotated_crops(features: torch.Tensor, centres_uv: torch.Tensor, size: int,
                   angles_deg: Sequence[float] | torch.Tensor, *, mode: str = "bilinear",
                   padding_mode: str = "zeros") -> torch.Tensor:
@@ -195,8 +201,9 @@ def rotated_crops(features: torch.Tensor, centres_uv: torch.Tensor, size: int,
     if features.ndim != 4:
         raise ValueError(f"features must be (B, C, H, W) (got {tuple(features.shape)})")
     b, ch, h, w = features.shape
-    centres = torch.as_tensor(centres_uv, dtype=torch.float64).reshape(b, 2)
-    angles = torch.as_tensor(angles_deg, dtype=torch.float64).reshape(-1)
+    # theta is built on the CPU in float64 (tiny), then moved to the features' device
+    centres = _cpu64(centres_uv).reshape(b, 2)
+    angles = _cpu64(angles_deg).reshape(-1)
     a = angles.shape[0]
     # Sampling offset (pixels) = R^-1 d = ccw_rotation(-angle) d; in grid units both the
     # output offset (d = x_out * size / 2) and the source (u = (x_in + 1) * W / 2) scale.

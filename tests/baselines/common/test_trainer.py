@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import sys
 from dataclasses import replace
 
 import pytest
@@ -132,3 +133,10 @@ def test_resume_refuses_other_data_or_config_in_one_line(tmp_path):
 def test_a_non_finite_loss_stops_training(tmp_path):
     with pytest.raises(TrainingError, match="loss is nan at epoch 1, step 1"):
         _run(tmp_path, loss=lambda model, batch: _loss(model, batch) * float("nan"))
+
+
+def test_without_tensorboard_the_csv_log_remains(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "torch.utils.tensorboard", None)
+    _run(tmp_path, replace(CONFIG, epochs=1))
+    assert "tensorboard is not installed" in capsys.readouterr().err
+    assert not (tmp_path / "tb").exists() and len(_log(tmp_path)) == 4
