@@ -8,10 +8,12 @@ bit for bit. The oracle reference of an episode is the same function with method
 
 from __future__ import annotations
 
+import traceback
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from harness.action_checks import check_action
 from harness.actions import action_to_moves
 from harness.methods.base import Method, Policy
 from harness.methods.oracle import OraclePolicy
@@ -46,14 +48,31 @@ class StepOutcome:
     index: int
     actor: str  # "method" or "oracle"
     instruction: str
-    pick_px: tuple[float, float]
-    place_px: tuple[float, float]
-    pick_world: tuple[float, float, float]
-    place_world: tuple[float, float, float]
+    pick_px: tuple[float, float] | None  # None when the action was refused
+    place_px: tuple[float, float] | None
+    pick_world: tuple[float, float, float] | None
+    place_world: tuple[float, float, float] | None
     grasped: int  # vertices held by the gripper
     positions_before: np.ndarray
     positions_after: np.ndarray
     frame: RenderedFrame | None = None  # the observation this step acted on
+    failure: str | None = None  # why the method's action was refused (action_checks)
+    failure_detail: str | None = None
+
+
+@dataclass(frozen=True)
+class MethodError:
+    """An exception the method raised (building, resetting or acting), as plain text."""
+
+    type: str
+    message: str
+    traceback: str
+    step_index: int | None  # None: before the first step (build / load / reset)
+
+    @classmethod
+    def current(cls, exc: BaseException, step_index: int | None) -> MethodError:
+        return cls(type(exc).__name__, " ".join(str(exc).split()), traceback.format_exc(),
+                   step_index)
 
 
 @dataclass
@@ -63,10 +82,11 @@ class RolloutResult:
     final_frame: RenderedFrame | None = None
     diverged: str | None = None  # the divergence message, when the simulation blew up
     diverged_at_step: int | None = None
+    method_error: MethodError | None = None  # the episode stopped at the method's exception
 
     @property
     def ok(self) -> bool:
-        return self.diverged is None
+        return self.diverged is None and self.method_error is None
 
 
 def _make_policy(method: Method, spec: RolloutSpec) -> Policy:
@@ -98,13 +118,17 @@ def rollout(spec: RolloutSpec) -> RolloutResult:
     config = get_preset(spec.sim_preset)
     mesh = initial_cloth(spec.plan.cloth, config, spec.state_cache)
     method = get_method(spec.method)
-    policy = _make_policy(method, spec)
     oracle = OraclePolicy()
-    policy.reset()
     sim: ClothSim = PyBulletClothSim(config)
     try:
         sim.load_cloth(mesh, appearance_seed=spec.plan.cloth.appearance_seed)
         result = RolloutResult(initial_positions=sim.positions(), steps=[])
+        try:
+            policy = _make_policy(method, spec)
+            policy.reset()
+        except Exception as exc:  # the method's bug: recorded, and the run goes on
+            result.method_error = MethodError.current(exc, None)
+            return result
         context: list[Keyframe] = []
         for step in spec.plan.steps:
             frame = sim.render(spec.camera)
@@ -115,7 +139,23 @@ def rollout(spec: RolloutSpec) -> RolloutResult:
             sees_truth = (not by_method) or method.privileged
             obs = _observation(frame, spec.camera, step, spec.plan, context, spec.subgoals,
                                keypoints if sees_truth else None)
-            action = actor.act(obs)
+            try:
+                action = actor.act(obs)
+            except Exception as exc:
+                if not by_method:
+                    raise  # the oracle's exception is the harness's bug
+                result.method_error = MethodError.current(exc, step.index)
+                return result
+            refusal = check_action(action, spec.camera) if by_method else None
+            if refusal is not None:  # never executed: the cloth stays as it is
+                result.steps.append(StepOutcome(
+                    index=step.index, actor="method", instruction=step.instruction,
+                    pick_px=None, place_px=None, pick_world=None, place_world=None, grasped=0,
+                    positions_before=before, positions_after=before.copy(),
+                    frame=frame if spec.keep_frames else None,
+                    failure=refusal.failure, failure_detail=refusal.detail))
+                context.append(Keyframe(frame.rgb, frame.depth, frame.mask, step.instruction))
+                continue
             moves = action_to_moves(action, spec.camera, frame.depth)
             arm = next(iter(action.arms().values()))
             try:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import platform
+import sys
 from collections.abc import Iterable, Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -16,10 +17,20 @@ from pathlib import Path
 from tqdm import tqdm
 
 import harness
+from harness.atomic_files import atomic_write
+from harness.data import parameters_digest
 from harness.episodes import RolloutResult, RolloutSpec, rollout
+from harness.locks import exclusive_lock
 from harness.methods.registry import get_method
 from harness.metrics import SUCCESS_THRESHOLD_M, mean_vertex_distance, summarise_split
-from harness.records import append_record, read_records, write_json_atomic
+from harness.paths import writable_directory
+from harness.records import (
+    RecordsError,
+    append_record,
+    read_records,
+    repair_torn_tail,
+    write_json_atomic,
+)
 from harness.references import (
     Reference,
     load_reference,
@@ -38,6 +49,12 @@ EVAL_SPLITS = TEST_SPLITS
 RECORDS = "records.jsonl"
 SUMMARY = "summary.json"
 RUN_CONFIG = "run.json"
+LOCK = ".lock"
+ERRORS = "errors"  # tracebacks of method errors, one file per episode
+
+
+class MethodFailed(RuntimeError):
+    """--fail-fast: the method raised; the message and notes carry its traceback."""
 
 
 @dataclass(frozen=True)
@@ -56,6 +73,17 @@ class EvalConfig:
     cache_dir: Path = Path(".cache/fold-harness")
     threshold_m: float = SUCCESS_THRESHOLD_M
     progress: bool = True
+    fail_fast: bool = False  # stop at the first method error, with its traceback
+
+    def __post_init__(self) -> None:
+        if self.episodes < 1:
+            raise ValueError(f"--episodes must be at least 1, got {self.episodes}")
+        if self.workers < 1:
+            raise ValueError(f"--workers must be at least 1, got {self.workers}")
+
+    def run_id(self) -> str:
+        """Digest of `identity()`, stamped on every record this run appends."""
+        return parameters_digest(self.identity())[:16]
 
     def identity(self) -> dict:
         """What makes two runs the same run (resuming into another one is refused)."""
@@ -98,6 +126,9 @@ def score_episode(plan: EpisodePlan, episode: int, result: RolloutResult,
         return record
     if result.diverged:
         record.update(status="diverged", detail=result.diverged)
+    if result.method_error is not None:  # its unfinished steps have no outcome: failures
+        record.update(status="method_error", error_type=result.method_error.type,
+                      error_message=result.method_error.message)
     done = {s.index: s for s in result.steps}
     for i, step in enumerate(plan.steps):
         outcome = done.get(step.index)
@@ -109,21 +140,83 @@ def score_episode(plan: EpisodePlan, episode: int, result: RolloutResult,
             "error_m": error, "success": error is not None and error < threshold_m,
             "grasped_vertices": None if outcome is None else outcome.grasped,
         })
+        if outcome is not None and outcome.failure is not None:  # refused, never executed
+            record["steps"][-1].update(success=False, failure=outcome.failure,
+                                       failure_detail=outcome.failure_detail)
     return record
 
 
 def _ensure_run_config(config: EvalConfig) -> None:
+    """Write run.json, or prove the stored one is this run's; records without it are
+    refused, because nothing then says which parameters produced them."""
     path = config.out / RUN_CONFIG
     identity = config.identity()
     if path.exists():
-
-        stored = json.loads(path.read_text())
+        try:
+            stored = json.loads(path.read_text(encoding="utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError) as err:
+            raise ValueError(f"{path} is not readable JSON ({err}); choose another --out "
+                             "or delete it") from err
+        if not isinstance(stored, dict):
+            raise ValueError(f"{path} is not a run description; choose another --out or "
+                             "delete it")
         if stored != identity:
             changed = sorted(k for k in identity if stored.get(k) != identity[k])
             raise ValueError(f"{config.out} holds a run with other parameters "
                              f"({', '.join(changed)}); choose another --out or delete it")
     else:
+        records = config.out / RECORDS
+        if records.exists() and records.stat().st_size > 0:
+            raise ValueError(f"{records} has no {RUN_CONFIG} beside it, so the parameters "
+                             "of its records cannot be proven; choose another --out or "
+                             "delete it")
         write_json_atomic(path, identity)
+
+
+def _run_records(config: EvalConfig, path: Path) -> list[dict]:
+    """The records of `path`, each checked to belong to this run and to one of its
+    episodes (RecordsError otherwise)."""
+    episodes = set(range(config.episodes))
+    run_id = config.run_id()
+    records = read_records(path)
+    for number, record in enumerate(records, start=1):
+        where = f"{path} line {number}"
+        if record.get("run") != run_id:
+            raise RecordsError(f"{where} was written by another run (run "
+                               f"{record.get('run')!r}, this one {run_id!r}); choose "
+                               "another --out or delete it")
+        if (record["split"] not in config.splits or record["episode"] not in episodes
+                or record.get("seed") != config.seed + record["episode"]):
+            raise RecordsError(f"{where} is episode {record['split']}/{record['episode']}, "
+                               "which this run does not have")
+    return records
+
+
+def _save_traceback(config: EvalConfig, plan: EpisodePlan, episode: int,
+                    result: RolloutResult) -> None:
+    error = result.method_error
+    assert error is not None
+    step = "setup" if error.step_index is None else f"step {error.step_index}"
+    text = (f"{config.method} on {config.task} {plan.split} episode {episode} "
+            f"(seed {plan.seed}), {step}:\n{error.traceback}")
+    with atomic_write(config.out / ERRORS / f"{plan.split}-{episode}.txt") as handle:
+        handle.write(text.encode("utf-8"))
+
+
+def _check_method_config(config: EvalConfig) -> None:
+    """Build the policy once here, so a bad --method-config is one line before any work
+    (inside the episodes the same exception would be recorded as a method error)."""
+    if config.checkpoint is None:
+        method = get_method(config.method)
+        if config.fail_fast:
+            method.build(dict(config.method_config), seed=config.seed)
+            return
+        try:
+            method.build(dict(config.method_config), seed=config.seed)
+        except Exception as err:
+            raise ValueError(f"method {config.method!r} refused its config "
+                             f"{json.dumps(config.method_config)}: {type(err).__name__}: "
+                             f"{' '.join(str(err).split())}") from err
 
 
 def _references(config: EvalConfig, plans: list[EpisodePlan]) -> Iterator[tuple[int, Reference]]:
@@ -163,11 +256,26 @@ def summarise(config: EvalConfig, records: list[dict]) -> dict:
         "camera": config.camera.to_dict(),
         "threshold_m": config.threshold_m,
         "checkpoint": config.checkpoint,
-        "splits": {split: summarise_split([r for r in records if r["split"] == split])
+        "splits": {split: _split_summary([r for r in records if r["split"] == split])
                    for split in config.splits},
         "versions": {"fold_harness": harness.__version__, "python": platform.python_version(),
                      "pybullet_api": _pybullet_api_version()},
     }
+
+
+def _split_summary(records: list[dict]) -> dict:
+    """The metric's summary of a split, plus what the protocol refused or lost to errors."""
+    return {
+        **summarise_split(records),
+        "method_error_episodes": sum(1 for r in records if r["status"] == "method_error"),
+        "refused_steps": sum(1 for r in records for s in r["steps"]
+                             if s["method_acts"] and s.get("failure")),
+    }
+
+
+def method_errors(summary: dict) -> int:
+    """Episodes of a summary that ended in a method error."""
+    return sum(stats.get("method_error_episodes", 0) for stats in summary["splits"].values())
 
 
 def _pybullet_api_version() -> int:
@@ -182,23 +290,45 @@ def evaluate(config: EvalConfig) -> dict:
     get_method(config.method)
     validate_splits(config.splits)
     get_preset(config.sim_preset)
-    config.out.mkdir(parents=True, exist_ok=True)
-    _ensure_run_config(config)
-    records_path = config.out / RECORDS
-    finished = {(r["split"], r["episode"]) for r in read_records(records_path)}
-    plans = episode_plans(config)
-    todo = [p for p in plans if (p.split, p.seed - config.seed) not in finished]
-    if todo:
-        references = dict(_references(config, todo))
-        specs = [_spec(config, p, references[k].depth_after) for k, p in enumerate(todo)]
-        bar = tqdm(total=len(plans), initial=len(plans) - len(todo), unit="ep",
-                   desc=f"{config.method} on {config.task}", disable=not config.progress)
-        for k, result in isolated_map(rollout, specs, workers=config.workers):
-            plan = todo[k]
-            append_record(records_path, score_episode(plan, plan.seed - config.seed, result,
-                                                      references[k], config.threshold_m))
-            bar.update()
-        bar.close()
-    summary = summarise(config, read_records(records_path))
-    write_json_atomic(config.out / SUMMARY, summary)
+    writable_directory(config.out, "--out")
+    writable_directory(config.cache_dir, "the cache")
+    _check_method_config(config)
+    with exclusive_lock(config.out / LOCK, str(config.out)):
+        _ensure_run_config(config)
+        records_path = config.out / RECORDS
+        if repair_torn_tail(records_path):
+            print(f"harness: {records_path} ended in a torn record (a killed run); it was "
+                  "cut off and that episode is run again", file=sys.stderr)
+        finished = {(r["split"], r["episode"]) for r in _run_records(config, records_path)}
+        plans = episode_plans(config)
+        todo = [p for p in plans if (p.split, p.seed - config.seed) not in finished]
+        if todo:
+            _run_episodes(config, plans, todo, records_path)
+        summary = summarise(config, _run_records(config, records_path))
+        write_json_atomic(config.out / SUMMARY, summary)
     return summary
+
+
+def _run_episodes(config: EvalConfig, plans: list[EpisodePlan], todo: list[EpisodePlan],
+                  records_path: Path) -> None:
+    references = dict(_references(config, todo))
+    specs = [_spec(config, p, references[k].depth_after) for k, p in enumerate(todo)]
+    bar = tqdm(total=len(plans), initial=len(plans) - len(todo), unit="ep",
+               desc=f"{config.method} on {config.task}", disable=not config.progress)
+    run_id = config.run_id()
+    for k, result in isolated_map(rollout, specs, workers=config.workers):
+        plan = todo[k]
+        episode = plan.seed - config.seed
+        if result.method_error is not None:
+            if config.fail_fast:
+                error = result.method_error
+                failed = MethodFailed(f"{config.method} raised {error.type}: {error.message} "
+                                      f"({plan.split} episode {episode}; --fail-fast)")
+                if hasattr(failed, "add_note"):  # Python >= 3.11
+                    failed.add_note(f"the method's traceback:\n{error.traceback}")
+                raise failed
+            _save_traceback(config, plan, episode, result)
+        record = score_episode(plan, episode, result, references[k], config.threshold_m)
+        append_record(records_path, {**record, "run": run_id})
+        bar.update()
+    bar.close()

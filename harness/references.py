@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from harness.atomic_files import atomic_write
+from harness.cache_files import BadEntry, read_npz_entry
 from harness.data import parameters_digest
 from harness.episodes import RolloutResult, RolloutSpec
 from harness.sim.config import get_preset
@@ -63,12 +64,18 @@ def reference_from_rollout(result: RolloutResult) -> Reference:
     return Reference(positions_after=positions, depth_after=depth, diverged=result.diverged)
 
 
+def _read_reference(data: np.lib.npyio.NpzFile) -> Reference:
+    positions, depth = data["positions_after"], data["depth_after"]
+    diverged = str(data["diverged"]) or None
+    if (positions.ndim != 3 or positions.shape[-1] != 3 or depth.ndim != 3
+            or not np.isfinite(positions).all()):
+        raise BadEntry(f"arrays of shape {positions.shape} and {depth.shape}")
+    return Reference(positions, depth, diverged)
+
+
 def load_reference(path: Path) -> Reference | None:
-    if not path.exists():
-        return None
-    with np.load(path, allow_pickle=False) as data:
-        diverged = str(data["diverged"]) or None
-        return Reference(data["positions_after"], data["depth_after"], diverged)
+    """The cached reference at `path`; None when missing or damaged (then recomputed)."""
+    return read_npz_entry(path, _read_reference)
 
 
 def save_reference(path: Path, reference: Reference) -> None:

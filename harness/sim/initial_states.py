@@ -22,6 +22,7 @@ from typing import Protocol
 import numpy as np
 
 from harness.atomic_files import atomic_write
+from harness.cache_files import BadEntry, read_npz_entry
 from harness.sim.config import SimConfig
 from harness.sim.garments import make_cloth_mesh
 from harness.sim.isolation import run_isolated
@@ -79,9 +80,18 @@ def settled_positions(spec: InitialStateSpec, config: SimConfig,
     path = None
     if cache_dir is not None:
         path = Path(cache_dir) / f"{cache_key(spec, config)}.npz"
-        if path.exists():
-            with np.load(path) as data:
-                return np.array(data["positions"], dtype=np.float64)
+        vertices = len(spec.placed_mesh(config).vertices)
+
+        def read(data: np.lib.npyio.NpzFile) -> np.ndarray:
+            positions = np.array(data["positions"], dtype=np.float64)
+            if positions.shape != (vertices, 3) or not np.isfinite(positions).all():
+                raise BadEntry(f"positions of shape {positions.shape}, expected "
+                               f"{(vertices, 3)}")
+            return positions
+
+        cached = read_npz_entry(path, read)
+        if cached is not None:
+            return cached
     positions = run_isolated(_settle_job, spec, config)
     if path is not None:
         with atomic_write(path) as handle:
