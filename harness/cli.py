@@ -51,6 +51,9 @@ def _eval_args(parser: argparse.ArgumentParser) -> None:
                         help="result directory (default: runs/<method>-<task>-<preset>)")
     parser.add_argument("--method-config", type=_json_object, default={},
                         help='method options as JSON, e.g. \'{"pick_offset_m": 0.03}\'')
+    parser.add_argument("--fail-fast", action="store_true",
+                        help="stop at the first exception the method raises, with its "
+                             "traceback (default: record it as a method error and go on)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -97,16 +100,19 @@ def cmd_list() -> None:
     from harness.methods.registry import get_method, list_methods
     from tasks.registry import SPLITS, get_task, list_tasks
 
+    tasks = {name: get_task(name).describe() for name in list_tasks()}
+    methods = list_methods()
+    width = max(len(name) for name in [*tasks, *methods])  # plugins' names included
+    cloth_width = max(len(info["cloth"]) for info in tasks.values())
     print("tasks:")
-    for name in list_tasks():
-        info = get_task(name).describe()
-        print(f"  {name:10s} {info['cloth']:10s} {info['steps']} steps; "
+    for name, info in tasks.items():
+        print(f"  {name:{width}s} {info['cloth']:{cloth_width}s} {info['steps']} steps; "
               f"seen sub-tasks: {', '.join(info['seen_subtasks'])}; "
               f"unseen: {', '.join(info['unseen_subtasks'])}")
     print("splits: " + ", ".join(SPLITS))
     print("methods:")
-    for name in list_methods():
-        print(f"  {name:10s} {get_method(name).description}")
+    for name in methods:
+        print(f"  {name:{width}s} {get_method(name).description}")
 
 
 def _eval_config(args: argparse.Namespace, checkpoint: str | None):
@@ -115,7 +121,7 @@ def _eval_config(args: argparse.Namespace, checkpoint: str | None):
     return EvalConfig(method=args.method, task=args.task, out=_default_out(args),
                       splits=args.split, episodes=args.episodes, seed=args.seed,
                       sim_preset=args.preset, checkpoint=checkpoint, workers=args.workers,
-                      method_config=args.method_config,
+                      method_config=args.method_config, fail_fast=args.fail_fast,
                       cache_dir=args.cache, progress=not args.no_progress)
 
 
@@ -133,6 +139,18 @@ def cmd_eval(args: argparse.Namespace, checkpoint: str | None) -> dict:
     print(summary_row(summary))
     print(f"summary: {_default_out(args) / 'summary.json'}")
     return summary
+
+
+def method_error_line(summary: dict, out: Path) -> str | None:
+    """The closing line of a run whose method raised, or None when it never did."""
+    from harness.evaluation import ERRORS, method_errors
+
+    count = method_errors(summary)
+    if not count:
+        return None
+    episodes = "episode" if count == 1 else "episodes"
+    return (f"harness: {count} {episodes} ended in a method error (tracebacks in "
+            f"{out / ERRORS})")
 
 
 def cmd_demos(args: argparse.Namespace) -> Path:
@@ -177,22 +195,35 @@ def cmd_render(args: argparse.Namespace) -> Path:
 
 
 def cmd_run(args: argparse.Namespace) -> dict:
+    from harness.evaluation import LOCK
+    from harness.locks import exclusive_lock
     from harness.methods.registry import get_method
+    from harness.paths import writable_directory
 
     method = get_method(args.method)
-    checkpoint = None
-    if method.needs_training:
-        demo_args = argparse.Namespace(**{**vars(args), "episodes": args.demos, "out": None})
-        dataset = cmd_demos(demo_args)
-        checkpoint = str(cmd_train(args.method, dataset, _default_out(args) / "checkpoint",
-                                   args.seed))
-    return cmd_eval(args, checkpoint)
+    out = writable_directory(_default_out(args), "--out")
+    with exclusive_lock(out / LOCK, str(out)):  # the checkpoint is written there too
+        checkpoint = None
+        if method.needs_training:
+            demo_args = argparse.Namespace(**{**vars(args), "episodes": args.demos,
+                                              "out": None})
+            dataset = cmd_demos(demo_args)
+            checkpoint = str(cmd_train(args.method, dataset, out / "checkpoint", args.seed))
+        return cmd_eval(args, checkpoint)
+
+
+def _stdout_closed() -> int:
+    """`harness list | head`: the reader left; end quietly, as other Unix tools do."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())  # the interpreter's final flush goes nowhere
+    return 1
 
 
 def main(argv: list[str] | None = None) -> int:
     from harness.data import DatasetError
 
     args = build_parser().parse_args(argv)
+    summary = None
     try:
         if args.command == "list":
             cmd_list()
@@ -201,14 +232,26 @@ def main(argv: list[str] | None = None) -> int:
         elif args.command == "train":
             cmd_train(args.method, args.dataset, args.out, args.seed)
         elif args.command == "eval":
-            cmd_eval(args, args.checkpoint)
+            summary = cmd_eval(args, args.checkpoint)
         elif args.command == "render":
             cmd_render(args)
         elif args.command == "run":
-            cmd_run(args)
-    except (ValueError, FileNotFoundError, DatasetError) as err:
+            summary = cmd_run(args)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        return _stdout_closed()
+    except (ValueError, DatasetError) as err:
         print(f"harness: error: {err}", file=sys.stderr)
         return 2
+    except OSError as err:  # the environment (disk, permissions), not a bug: one line
+        where = f"{err.filename}: " if err.filename else ""
+        print(f"harness: error: {where}{err.strerror or err}", file=sys.stderr)
+        return 2
+    if summary is not None:
+        line = method_error_line(summary, _default_out(args))
+        if line is not None:
+            print(line, file=sys.stderr)
+            return 1
     return 0
 
 

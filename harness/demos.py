@@ -5,6 +5,9 @@ package guarantees train and test episodes never coincide). Steps the plan marks
 method's are kept as demonstrations; the others (held-out sub-tasks the oracle performs
 to keep the sequence going) are dropped, as in Deng et al.'s dataset builder. A dataset
 is cached by its generation parameters, so `harness run` generates it once.
+
+Two processes asking for the same dataset take turns on a lock beside it: the second
+waits, then finds and checks the first one's dataset instead of writing it again.
 """
 
 from __future__ import annotations
@@ -23,6 +26,8 @@ from harness.data import (
     software_versions,
 )
 from harness.episodes import RolloutResult, RolloutSpec, rollout
+from harness.locks import exclusive_lock
+from harness.paths import writable_directory
 from harness.sim.camera import Camera
 from harness.sim.config import get_preset
 from harness.sim.isolation import isolated_map
@@ -43,6 +48,12 @@ class DemoConfig:
     out: Path | None = None  # default: a directory in the cache, named by the parameters
     workers: int = 1
     progress: bool = True
+
+    def __post_init__(self) -> None:
+        if self.episodes < 1:
+            raise ValueError(f"--episodes must be at least 1, got {self.episodes}")
+        if self.workers < 1:
+            raise ValueError(f"--workers must be at least 1, got {self.workers}")
 
     def parameters(self) -> dict:
         return {"demo_format": DEMO_FORMAT, "task": self.task, "split": "train",
@@ -72,9 +83,18 @@ def generate_demos(config: DemoConfig) -> Path:
     task = get_task(config.task)
     parameters = config.parameters()
     path = config.out or dataset_path_for(config.cache_dir / "datasets", parameters)
-    if path.exists():
-        DemoDataset(path, expected_parameters=parameters)  # validates, or a clear error
-        return path
+    writable_directory(config.cache_dir, "the cache")
+    writable_directory(path.parent, "the dataset's directory")
+    with exclusive_lock(path.parent / f".{path.name}.lock", f"dataset {path}", wait=True):
+        if path.exists():
+            # the parameters, then every file's checksum, or a one-line DatasetError
+            DemoDataset(path, expected_parameters=parameters).verify_files()
+            return path
+        _write_demos(config, task, parameters, path)
+    return path
+
+
+def _write_demos(config: DemoConfig, task, parameters: dict, path: Path) -> None:
     plans = [task.plan("train", config.seed + e) for e in range(config.episodes)]
     specs = [RolloutSpec(plan=p, method="oracle", sim_preset=config.sim_preset,
                          camera=config.camera, state_cache=str(config.cache_dir / "states"),
@@ -99,4 +119,3 @@ def generate_demos(config: DemoConfig) -> Path:
     if skipped:
         print(f"warning: {len(skipped)} demo episodes diverged and were left out "
               f"(seeds {skipped})")
-    return path

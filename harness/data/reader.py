@@ -20,6 +20,7 @@ from harness.data import zarr_store
 from harness.data.episode import STEP_ARRAYS, DemoEpisode, DemoStep
 from harness.data.errors import DatasetError
 from harness.data.jsonvalues import differing_keys, jsonable
+from harness.data.manifest import manifest_problem
 from harness.data.schema import (
     EPISODE_ATTRS,
     EPISODES_GROUP,
@@ -58,13 +59,19 @@ class DemoDataset:
         version = attrs.get("format_version")
         if version != FORMAT_VERSION:
             raise DatasetError(f"{self.path} has dataset format_version {version!r}; this "
-                               f"harness reads version {FORMAT_VERSION}")
+                               f"harness reads version {FORMAT_VERSION}: delete it and run "
+                               "`harness demos` again to regenerate it")
         self._attrs = attrs
         steps = attrs.get("episode_steps")
         if (not isinstance(steps, list) or attrs.get("num_episodes") != len(steps)
                 or not all(isinstance(s, int) and s > 0 for s in steps)):
             raise DatasetError(f"{self.path} is corrupt: bad episode index in root attributes")
         self._episode_steps: list[int] = steps
+        manifest = attrs.get("files")
+        if not isinstance(manifest, dict) or not all(
+                isinstance(k, str) and isinstance(v, str) for k, v in manifest.items()):
+            raise DatasetError(f"{self.path} is corrupt: no file manifest in root attributes")
+        self._manifest: dict[str, str] = manifest
         try:
             names = zarr_store.member_names(self._root[EPISODES_GROUP])
         except zarr_store.STORE_ERRORS as e:
@@ -120,6 +127,7 @@ class DemoDataset:
             raise IndexError(f"episode {index} out of range for {n} episodes")
         index %= n
         where = f"{self.path} is corrupt: episode {index}"
+        self._check_files(f"{EPISODES_GROUP}/{episode_key(index)}/")
         try:
             group = self._root[f"{EPISODES_GROUP}/{episode_key(index)}"]
             attrs = dict(group.attrs)
@@ -162,7 +170,23 @@ class DemoDataset:
             for j, step in enumerate(episode.steps):
                 yield i, j, step
 
+    def verify_files(self) -> None:
+        """Every file present with the bytes the writer recorded, and no other file
+        (DatasetError naming the first that is not). Cheaper than `validate`: no
+        decoding; the cache runs it before reusing a dataset."""
+        self._check_files("")
+
+    def _check_files(self, prefix: str) -> None:
+        try:
+            problem = manifest_problem(self.path, self._manifest, prefix)
+        except OSError as e:
+            problem = _one_line(e)
+        if problem is not None:
+            raise DatasetError(f"{self.path} is corrupt: {problem}; delete it to regenerate it")
+
     def validate(self) -> None:
-        """Read every episode completely; DatasetError at the first problem."""
+        """Check every file's checksum, then read every episode completely; DatasetError
+        at the first problem."""
+        self.verify_files()
         for _ in self.episodes():
             pass

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 FORMAT = "fold-harness-demos"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: the root attributes carry a checksum manifest of every file
 EPISODES_GROUP = "episodes"
 EPISODE_ATTRS = ("task", "subtask", "split", "seed", "instructions", "step_subtasks",
                  "cloth", "camera")

@@ -7,13 +7,20 @@ at `path` that a later run would mistake for a cached one. (The rename is atomic
 filesystem; nothing is fsynced, so a power cut during the write is not covered.)
 
 The root attributes, which are what makes a directory a dataset for the reader, are
-written last.
+written last, with a checksum of every file (`harness.data.manifest`).
+
+A live writer holds an flock on a file inside its partial directory; a killed one leaves
+the directory behind with the lock released. Opening a writer removes such stale partial
+directories beside it, and never one whose writer is alive.
 """
 
 from __future__ import annotations
 
+import fcntl
 import os
+import re
 import shutil
+import time
 import uuid
 from collections.abc import Mapping
 from pathlib import Path
@@ -25,11 +32,49 @@ import numpy as np
 from harness.data import zarr_store
 from harness.data.episode import STEP_ARRAYS, DemoEpisode
 from harness.data.jsonvalues import jsonable
+from harness.data.manifest import WRITER_LOCK, build_manifest
 from harness.data.schema import EPISODES_GROUP, FORMAT, FORMAT_VERSION, episode_key
 
 # Images are chunked one step per chunk (a reader of one step decodes one frame); the
 # small per-step arrays are one chunk per episode.
 _PER_STEP_CHUNKS = ("rgb", "depth", "mask")
+_LEFTOVER = re.compile(r"^\..+\.(partial-\d+-[0-9a-f]{8}|old-[0-9a-f]{8})$")
+_UNLOCKED_GRACE_S = 60.0  # a partial directory younger than this may not hold its lock yet
+
+
+def _is_stale(directory: Path) -> bool:
+    """True when no live writer holds `directory` (a partial or old leftover)."""
+    if ".old-" in directory.name:
+        return True  # renamed away by a finished overwrite; nobody reads it
+    try:
+        fd = os.open(directory / WRITER_LOCK, os.O_RDWR)
+    except FileNotFoundError:  # a writer between mkdir and its lock, or an older harness
+        return time.time() - directory.stat().st_mtime > _UNLOCKED_GRACE_S
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return False
+    finally:
+        os.close(fd)
+    return True
+
+
+def remove_stale_partials(parent: Path) -> list[Path]:
+    """Remove the leftovers of killed writers in `parent`; returns what was removed."""
+    removed = []
+    try:
+        candidates = [p for p in parent.iterdir() if _LEFTOVER.match(p.name) and p.is_dir()]
+    except OSError:
+        return removed
+    for directory in sorted(candidates):
+        try:
+            stale = _is_stale(directory)
+        except OSError:  # vanished meanwhile: its writer finished or someone removed it
+            continue
+        if stale:
+            shutil.rmtree(directory, ignore_errors=True)
+            removed.append(directory)
+    return removed
 
 
 class DatasetWriter:
@@ -56,6 +101,7 @@ class DatasetWriter:
         self._root: Any = None
         self._episodes: Any = None
         self._episode_steps: list[int] = []
+        self._lock_fd: int | None = None
 
     # -- lifecycle -------------------------------------------------------------------
 
@@ -67,7 +113,10 @@ class DatasetWriter:
         tmp.mkdir()
         self._tmp = tmp
         try:
-            self._root = zarr_store.create_root(tmp)
+            self._root = zarr_store.create_root(tmp)  # mode "w" empties the directory
+            self._lock_fd = os.open(tmp / WRITER_LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+            fcntl.flock(self._lock_fd, fcntl.LOCK_EX)
+            remove_stale_partials(self.path.parent)
             self._episodes = self._root.create_group(EPISODES_GROUP)
         except BaseException:
             self._discard()
@@ -126,6 +175,7 @@ class DatasetWriter:
 
     def _finish(self) -> None:
         assert self._tmp is not None
+        manifest = build_manifest(self._tmp)
         self._root.attrs.update({
             "format": FORMAT,
             "format_version": FORMAT_VERSION,
@@ -133,7 +183,9 @@ class DatasetWriter:
             "episode_steps": list(self._episode_steps),
             "parameters": self.parameters,
             "versions": self.versions,
+            "files": manifest,
         })
+        (self._tmp / WRITER_LOCK).unlink()
         self._check_free()  # someone may have written the same dataset meanwhile
         old = None
         if self.path.exists():
@@ -142,6 +194,7 @@ class DatasetWriter:
         os.rename(self._tmp, self.path)
         self._tmp = None
         self._root = self._episodes = None
+        self._release()
         if old is not None:
             shutil.rmtree(old, ignore_errors=True)
 
@@ -150,3 +203,9 @@ class DatasetWriter:
             shutil.rmtree(self._tmp, ignore_errors=True)
         self._tmp = None
         self._root = self._episodes = None
+        self._release()
+
+    def _release(self) -> None:
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)
+            self._lock_fd = None

@@ -34,6 +34,14 @@ class Policy(ABC):
         return {"policy": type(self).__name__}
 
 
+def check_config_keys(method: str, config: dict[str, Any], valid: tuple[str, ...]) -> None:
+    """ValueError naming unknown config keys: a misspelt option must not be ignored."""
+    unknown = sorted(set(config) - set(valid))
+    if unknown:
+        raise ValueError(f"unknown {method} config {unknown}; valid keys: "
+                         f"{', '.join(valid) if valid else '(none)'}")
+
+
 class Method(ABC):
     """A registered method: how to get a policy, trained or not.
 

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from harness.methods.base import Method, Policy
+from harness.methods.base import Method, Policy, check_config_keys
 from harness.methods.registry import register_method
 from harness.types import Action, Observation
 
@@ -58,7 +58,5 @@ class Oracle(Method):
     privileged = True
 
     def build(self, config: dict[str, Any], seed: int) -> Policy:
-        unknown = set(config) - {"pick_offset_m"}
-        if unknown:
-            raise ValueError(f"unknown oracle config {sorted(unknown)}; valid keys: pick_offset_m")
+        check_config_keys("oracle", config, ("pick_offset_m",))
         return OraclePolicy(config.get("pick_offset_m", 0.0), seed)

@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from harness.methods.base import Method, Policy
+from harness.methods.base import Method, Policy, check_config_keys
 from harness.methods.registry import register_method
 from harness.types import Action, Observation
 
@@ -38,4 +38,5 @@ class Random(Method):
     description = "uniform pick on the cloth mask, uniform place"
 
     def build(self, config: dict[str, Any], seed: int) -> Policy:
+        check_config_keys("random", config, ())
         return RandomPolicy(seed)

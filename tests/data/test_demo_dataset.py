@@ -103,7 +103,7 @@ def test_stored_dtypes_and_layout(tmp_path):
     path = write(tmp_path / "demos", make_episodes(1))
     root = zarr.open_group(str(path), mode="r")
     attrs = dict(root.attrs)
-    assert attrs["format"] == "fold-harness-demos" and attrs["format_version"] == 1
+    assert attrs["format"] == "fold-harness-demos" and attrs["format_version"] == 2
     ep = root["episodes/000000"]
     assert set(dict(ep.attrs)) == {"task", "subtask", "split", "seed", "instructions",
                                    "step_subtasks", "cloth", "camera"}
@@ -196,7 +196,8 @@ def test_damaged_datasets_raise_one_line_dataset_error(tmp_path, damage):
                 "garbage_metadata": "not a readable zarr store",
                 "other_format": "not a fold-harness demo dataset",
                 "future_version": "format_version 99", "missing_episode": "corrupt",
-                "missing_array": "lacks array 'depth'", "garbled_chunk": "episode 1"}[damage]
+                "missing_array": "episodes/000001/depth/",
+                "garbled_chunk": "episodes/000001/rgb/"}[damage]
     assert expected in message
 
 
@@ -270,3 +271,71 @@ def test_parameters_must_be_json(tmp_path):
 def test_software_versions():
     v = software_versions()
     assert {"python", "numpy", "zarr"} <= set(v) and all(isinstance(x, str) for x in v.values())
+
+
+def _rgb_chunks(path: Path, episode: int = 1) -> list[Path]:
+    return sorted(p for p in (path / "episodes" / f"{episode:06d}" / "rgb").rglob("*")
+                  if p.is_file() and p.name not in ("zarr.json", ".zarray", ".zattrs"))
+
+
+@pytest.mark.parametrize("check", ["validate", "episode", "verify_files"])
+def test_deleted_chunk_is_corrupt_not_zeros(tmp_path, check):
+    """Issue #7 case 3: zarr reads a missing chunk as the fill value (a black frame)."""
+    path = write(tmp_path / "demos", make_episodes())
+    chunk = _rgb_chunks(path)[0]
+    chunk.unlink()
+    ds = DemoDataset(path)  # opening stays cheap; every read of episode 1 checks its files
+    with pytest.raises(DatasetError) as err:
+        {"validate": ds.validate, "episode": lambda: ds.episode(1),
+         "verify_files": ds.verify_files}[check]()
+    rel = chunk.relative_to(path).as_posix()
+    assert str(err.value) == (f"{path} is corrupt: {rel} is missing (the manifest lists it); "
+                              "delete it to regenerate it")
+    ds.episode(0)  # the other episodes stay readable
+
+
+def test_fill_value_chunks_are_legal_and_unambiguous(tmp_path):
+    """zarr 3 skips chunks that hold only the fill value; the manifest does not list them,
+    so their absence is what was written, not damage."""
+    episodes = make_episodes()
+    blank = episodes[1].steps[0]
+    fields = {name: getattr(blank, name) for name in blank.__dataclass_fields__}
+    steps = (DemoStep(**dict(fields, rgb=np.zeros_like(blank.rgb))), *episodes[1].steps[1:])
+    episodes[1] = DemoEpisode(**{**episodes[1].__dict__, "steps": steps})
+    path = write(tmp_path / "demos", episodes)
+    ds = DemoDataset(path)
+    ds.validate()
+    assert not ds.episode(1).steps[0].rgb.any()
+    chunks = {p.relative_to(path).as_posix() for p in _rgb_chunks(path)}
+    listed = {k for k in ds._manifest if k.startswith("episodes/000001/rgb/")}
+    assert listed - {"episodes/000001/rgb/zarr.json"} == chunks
+
+
+def test_extra_file_and_old_version_are_refused(tmp_path):
+    path = write(tmp_path / "demos", make_episodes(1))
+    (path / "episodes" / "000000" / "stray.bin").write_bytes(b"x")
+    with pytest.raises(DatasetError, match=r"stray\.bin is not in the manifest"):
+        DemoDataset(path).validate()
+    root_meta = path / "zarr.json" if (path / "zarr.json").exists() else path / ".zattrs"
+    meta = json.loads(root_meta.read_text())
+    attrs = meta.get("attributes", meta)
+    attrs["format_version"] = 1
+    del attrs["files"]
+    root_meta.write_text(json.dumps(meta))
+    with pytest.raises(DatasetError, match=r"format_version 1; this harness reads version 2: "
+                                           r"delete it and run `harness demos` again"):
+        DemoDataset(path)
+
+
+def test_stale_partial_is_removed_but_a_live_writer_is_not(tmp_path):
+    """Issue #7 case 7 (the killed `harness demos` itself is in tests/harness/test_demos)."""
+    live = DatasetWriter(tmp_path / "live", PARAMS, VERSIONS).__enter__()
+    live_dir = next(p for p in tmp_path.iterdir() if p.name.startswith(".live.partial-"))
+    dead = tmp_path / ".dead.partial-123-0123abcd"
+    dead.mkdir()
+    (dead / ".writer.lock").write_text("")  # nobody holds its lock: the writer was killed
+    write(tmp_path / "other", make_episodes(1))  # opening a writer cleans its siblings
+    assert not dead.exists() and live_dir.exists()
+    live.add_episode(make_episodes(1)[0])
+    live.__exit__(None, None, None)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["live", "other"]
