@@ -7,9 +7,14 @@ tests computed.
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
+
+REPO = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="session")
@@ -20,3 +25,15 @@ def shared_cache(tmp_path_factory) -> Path:
     path = base / "shared-fold-harness-cache"
     path.mkdir(exist_ok=True)
     return path
+
+
+@pytest.fixture(scope="session")
+def plugin_env(tmp_path_factory) -> dict[str, str]:
+    """An environment in which tests/plugin_package's methods are installed plugins."""
+    target = tmp_path_factory.mktemp("plugin-site")
+    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps",
+                    "--no-build-isolation", "--target", str(target),
+                    str(REPO / "tests" / "plugin_package")], check=True, capture_output=True)
+    return {**os.environ, "PYTHONPATH": os.pathsep.join([str(target), os.environ.get(
+        "PYTHONPATH", "")])}
+

@@ -77,13 +77,8 @@ def test_killed_run_resumes_without_redoing_episodes(tmp_path, shared_cache):
     assert (out / "summary.json").read_text() == (fresh / "summary.json").read_text()
 
 
-def test_plugin_package_is_listed_and_evaluated(tmp_path, shared_cache):
-    target = tmp_path / "site"
-    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps",
-                    "--no-build-isolation", "--target", str(target),
-                    str(REPO / "tests" / "plugin_package")], check=True, capture_output=True)
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(target), os.environ.get(
-        "PYTHONPATH", "")])}
+def test_plugin_package_is_listed_and_evaluated(tmp_path, shared_cache, plugin_env):
+    env = plugin_env
     listed = _harness("list", env=env)
     assert listed.returncode == 0 and "centre" in listed.stdout, listed.stderr
     run = _harness("eval", "--method", "centre", "--task", "corner", "--split", "ut",

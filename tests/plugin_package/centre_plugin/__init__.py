@@ -3,6 +3,8 @@ image centre. It is found only through its `harness.methods` entry point."""
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from harness.methods.base import Method, Policy
@@ -49,3 +51,47 @@ class MeanPlaceMethod(Method):
     def train(self, dataset, config: dict, seed: int) -> Policy:
         places = np.array([step.place_px for _, _, step in dataset.steps()])
         return MeanPlacePolicy(tuple(float(c) for c in places.mean(axis=0)))
+
+
+class MisbehavingPolicy(CentrePolicy):
+    """Acts like CentrePolicy, except that its k-th call in an episode does `modes[k]`
+    (cycling): return an action the protocol must refuse, or raise."""
+
+    def __init__(self, modes: list[str], seed: int) -> None:
+        self.modes = modes
+        self.seed = seed
+        self.calls = seed  # episode seed e starts at modes[e]: one run covers every mode
+
+    def reset(self) -> None:
+        self.calls = self.seed
+
+    def act(self, observation: Observation):
+        mode = self.modes[self.calls % len(self.modes)]
+        self.calls += 1
+        good = super().act(observation)
+        h = observation.mask.shape[0]
+        if mode == "ok":
+            return good
+        if mode == "slow":  # keeps a run alive while a test starts a second one
+            time.sleep(60)
+            return good
+        if mode == "second_arm":
+            return Action(left=good.right, right=good.right)
+        if mode == "off_image":
+            return Action.single((-5.0, h / 2), good.right.place)
+        if mode == "non_finite":
+            return Action.single(good.right.pick, (float("nan"), float("inf")))
+        if mode == "not_an_action":
+            return {"pick": good.right.pick, "place": good.right.place}
+        if mode == "raise_runtime":
+            raise RuntimeError("the model ran out of ideas")
+        if mode == "raise_value":
+            raise ValueError("bad tensor shape (3, 224)")
+        raise AssertionError(f"unknown mode {mode}")
+
+
+class MisbehavingMethod(Method):
+    description = "test plugin: refused actions and exceptions on purpose"
+
+    def build(self, config: dict, seed: int) -> Policy:
+        return MisbehavingPolicy(list(config.get("modes", ["ok"])), seed)
