@@ -99,3 +99,88 @@ def test_plugin_package_is_listed_and_evaluated(tmp_path, shared_cache, plugin_e
     saved = json.loads((out / "checkpoint" / "policy.json").read_text())
     assert saved["policy"] == "mean_place" and len(saved["config"]["place_px"]) == 2
     assert json.loads((out / "summary.json").read_text())["checkpoint"] == str(out / "checkpoint")
+
+
+# -- issue #7: one-line errors, validation, listing ------------------------------------
+
+
+def _one_line_error(argv: list[str], capsys) -> str:
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert err.startswith("harness: error: "), err
+    return err.removeprefix("harness: error: ")
+
+
+def _eval_args(out: Path, cache: Path, *extra: str) -> list[str]:
+    return ["eval", "--method", "oracle", "--task", "corner", "--split", "ut", "--episodes",
+            "1", "--preset", "tiny", "--out", str(out), "--cache", str(cache), "--no-progress",
+            *extra]
+
+
+def test_unusable_out_and_cache_are_one_line_errors(tmp_path, shared_cache, capsys):
+    """Case 8. Running as root, permission bits cannot make a directory unwritable, so the
+    unwritable case is a path under a regular file (mkdir fails as it would on a read-only
+    disk); the probe-file check behind it is the same for both."""
+    a_file = tmp_path / "a-file"
+    a_file.write_text("not a directory")
+    assert _one_line_error(_eval_args(a_file, shared_cache), capsys) == (
+        f"--out {a_file} is a file, not a directory")
+    under = a_file / "run"
+    assert _one_line_error(_eval_args(under, shared_cache), capsys) == (
+        f"--out {under} is under {a_file}, which is a file")
+    cache = a_file / "cache"
+    assert _one_line_error(_eval_args(tmp_path / "o", cache), capsys) == (
+        f"the cache {cache} is under {a_file}, which is a file")
+    assert _one_line_error(["demos", "--task", "corner", "--episodes", "1", "--preset", "tiny",
+                            "--cache", str(cache), "--no-progress"], capsys) == (
+        f"the cache {cache} is under {a_file}, which is a file")
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["eval", "--method", "oracle", "--episodes", "0"], "--episodes must be at least 1, got 0"),
+    (["eval", "--method", "oracle", "--episodes", "-3"],
+     "--episodes must be at least 1, got -3"),
+    (["eval", "--method", "oracle", "--workers", "0"], "--workers must be at least 1, got 0"),
+    (["demos", "--episodes", "0"], "--episodes must be at least 1, got 0"),
+    (["demos", "--workers", "-1"], "--workers must be at least 1, got -1"),
+    (["eval", "--method", "random", "--method-config", '{"bogus": 1}'],
+     "method 'random' refused its config {\"bogus\": 1}: ValueError: unknown random config "
+     "['bogus']; valid keys: (none)"),
+    (["eval", "--method", "oracle", "--method-config", '{"bogus": 1}'],
+     "method 'oracle' refused its config {\"bogus\": 1}: ValueError: unknown oracle config "
+     "['bogus']; valid keys: pick_offset_m"),
+])
+def test_bad_counts_and_configs_are_refused_in_one_line(argv, message, tmp_path, capsys):
+    """Case 9: 0 episodes used to print `0 steps` with rc 0, 0 workers one per CPU."""
+    out = tmp_path / "o"
+    full = [*argv, "--task", "corner", "--preset", "tiny", "--cache", str(tmp_path / "c"),
+            "--no-progress", "--out", str(out)]
+    assert _one_line_error(full, capsys) == message
+    assert not (out / "records.jsonl").exists()
+
+
+def test_list_aligns_columns_to_the_longest_name(plugin_env):
+    listed = _harness("list", env=plugin_env)
+    assert listed.returncode == 0, listed.stderr
+    lines = listed.stdout.splitlines()
+    methods = lines[lines.index("methods:") + 1:]
+    assert any(line.split()[0] == "misbehaving" for line in methods)  # 11 characters
+    tasks = lines[1:lines.index("methods:") - 1]
+    width = max(len(line.split()[0]) for line in methods + tasks)
+    for line in methods + tasks:
+        name = line.split()[0]
+        assert line.startswith(f"  {name}") and line[2 + width] == " " and line[3 + width] != " "
+
+
+def test_list_into_a_closed_pipe_ends_quietly():
+    """Case 8: `harness list | head` printed a BrokenPipeError traceback."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # the reader has already gone, as `head` does
+    try:
+        done = subprocess.run([sys.executable, "-m", "harness.cli", "list"], stdout=write_end,
+                              stderr=subprocess.PIPE, text=True)
+    finally:
+        os.close(write_end)
+    assert done.stderr == ""
+    assert done.returncode == 1

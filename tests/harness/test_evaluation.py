@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import json
+import shutil
+
 import pytest
 
+from harness.cli import main
 from harness.evaluation import EvalConfig, evaluate
 from tasks import list_tasks
 
@@ -53,3 +57,69 @@ def test_resuming_into_a_run_with_other_parameters_is_refused(tmp_path, shared_c
     evaluate(_config(tmp_path, shared_cache, splits=("ut",)))
     with pytest.raises(ValueError, match="other parameters"):
         evaluate(_config(tmp_path, shared_cache, splits=("ut",), seed=5))
+
+
+# -- issue #7: records whose parameters cannot be proven are refused ---------------------
+
+
+def _cli_eval(out, cache, method="oracle", episodes=1) -> list[str]:
+    return ["eval", "--method", method, "--task", "triangle", "--split", "si", "--episodes",
+            str(episodes), "--preset", "tiny", "--out", str(out), "--cache", str(cache),
+            "--no-progress"]
+
+
+@pytest.fixture(scope="module")
+def finished_run(tmp_path_factory, shared_cache):
+    """A finished one-episode oracle run (copied by each test that damages it)."""
+    out = tmp_path_factory.mktemp("finished") / "run"
+    assert main(_cli_eval(out, shared_cache)) == 0
+    return out
+
+
+def _one_line_refusal(argv, capsys) -> str:
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    return err
+
+
+def test_records_without_their_run_json_are_refused(tmp_path, shared_cache, finished_run,
+                                                     capsys):
+    """Case 2: the new method's name used to be put over the old method's numbers."""
+    out = tmp_path / "run"
+    shutil.copytree(finished_run, out)
+    (out / "run.json").unlink()
+    records, summary = (out / "records.jsonl").read_bytes(), (out / "summary.json").read_bytes()
+    err = _one_line_refusal(_cli_eval(out, shared_cache, method="random", episodes=2), capsys)
+    assert err == (f"harness: error: {out / 'records.jsonl'} has no run.json beside it, so "
+                   "the parameters of its records cannot be proven; choose another --out or "
+                   "delete it")
+    assert (out / "records.jsonl").read_bytes() == records
+    assert (out / "summary.json").read_bytes() == summary
+    assert not (out / "run.json").exists()
+
+
+@pytest.mark.parametrize(("damage", "message"), [
+    ("list", "line 2 is a JSON list, not an episode record"),
+    ("no_steps", "line 2 is not an episode record: 'steps' is missing or not a list"),
+    ("utf8", "is not UTF-8 text (line 2, byte"),
+    ("other_run", "line 2 was written by another run"),
+    ("other_episode", "line 2 is episode si/7, which this run does not have"),
+])
+def test_foreign_or_malformed_records_are_one_line_errors(tmp_path, shared_cache, finished_run,
+                                                          capsys, damage, message):
+    """Case 8: a TypeError / KeyError traceback before."""
+    out = tmp_path / "run"
+    shutil.copytree(finished_run, out)
+    records = out / "records.jsonl"
+    record = json.loads(records.read_text())
+    line = {"list": b"[1, 2, 3]\n",
+            "no_steps": json.dumps({k: v for k, v in record.items() if k != "steps"}).encode()
+            + b"\n",
+            "utf8": b'{"split": "\xff"}\n',
+            "other_run": json.dumps({**record, "run": "0" * 16}).encode() + b"\n",
+            "other_episode": json.dumps({**record, "episode": 7}).encode() + b"\n"}[damage]
+    with open(records, "ab") as handle:
+        handle.write(line)
+    err = _one_line_refusal(_cli_eval(out, shared_cache), capsys)
+    assert err.startswith(f"harness: error: {records}") and message in err, err
