@@ -8,6 +8,7 @@ tests computed.
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -30,10 +31,13 @@ def shared_cache(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def plugin_env(tmp_path_factory) -> dict[str, str]:
     """An environment in which tests/plugin_package's methods are installed plugins."""
-    target = tmp_path_factory.mktemp("plugin-site")
+    base = tmp_path_factory.mktemp("plugin")
+    # a private copy: pip builds in the source tree, and xdist workers install at once
+    source = shutil.copytree(REPO / "tests" / "plugin_package", base / "source")
+    target = base / "site"
     subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps",
-                    "--no-build-isolation", "--target", str(target),
-                    str(REPO / "tests" / "plugin_package")], check=True, capture_output=True)
+                    "--no-build-isolation", "--target", str(target), str(source)],
+                   check=True, capture_output=True)
     return {**os.environ, "PYTHONPATH": os.pathsep.join([str(target), os.environ.get(
         "PYTHONPATH", "")])}
 
