@@ -2,9 +2,17 @@
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
 import numpy as np
 import pytest
 
+from harness.cli import main
 from harness.data import DatasetError, DemoDataset
 from harness.demos import DemoConfig, generate_demos
 from tasks import get_task
@@ -41,3 +49,50 @@ def test_cached_dataset_with_other_parameters_is_refused(tmp_path, shared_cache)
     with pytest.raises(DatasetError, match="episodes"):
         generate_demos(DemoConfig(task="corner", episodes=2, sim_preset="tiny",
                                   cache_dir=shared_cache, out=out, progress=False))
+
+
+def test_killed_demos_leave_no_partial_directory_behind(tmp_path, shared_cache):
+    """Issue #7 case 7: a killed `harness demos` left `.NAME.partial-*` forever."""
+    out = tmp_path / "demos"
+    args = [sys.executable, "-m", "harness.cli", "demos", "--task", "corner", "--episodes", "2",
+            "--preset", "tiny", "--out", str(out), "--cache", str(shared_cache),
+            "--no-progress", "--workers", "1"]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        # a writer holds its partial directory from the moment its lock file exists
+        if any(p.name.startswith(".demos.partial-") and (p / ".writer.lock").exists()
+               for p in tmp_path.iterdir()):
+            break
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert [p.name for p in tmp_path.iterdir() if ".partial-" in p.name], "killed too late"
+    assert not out.exists()
+
+    generate_demos(DemoConfig(task="corner", episodes=2, sim_preset="tiny",
+                              cache_dir=shared_cache, out=out, progress=False))
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".demos.lock", "demos"]
+    DemoDataset(out).validate()
+
+
+def test_cached_dataset_with_a_deleted_chunk_is_refused(tmp_path, shared_cache, capsys):
+    """Issue #7 case 3: the chunk read as zeros and both checks passed."""
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    (shared_cache / "states").mkdir(exist_ok=True)
+    (cache / "states").symlink_to(shared_cache / "states")
+    argv = ["demos", "--task", "corner", "--episodes", "1", "--preset", "tiny", "--cache",
+            str(cache), "--no-progress"]
+    assert main(argv) == 0
+    path = Path(capsys.readouterr().out.strip().removeprefix("dataset: "))
+    chunk = sorted(p for p in (path / "episodes" / "000000" / "rgb").rglob("*")
+                   if p.is_file() and p.name != "zarr.json")[0]
+    chunk.unlink()
+    with pytest.raises(DatasetError, match="is missing"):
+        DemoDataset(path).validate()
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (f"harness: error: {path} is corrupt: {chunk.relative_to(path).as_posix()} "
+                   "is missing (the manifest lists it); delete it to regenerate it")
