@@ -19,13 +19,14 @@ from harness.data import parameters_digest
 from harness.episodes import RolloutResult, RolloutSpec
 from harness.sim.config import get_preset
 
-REFERENCE_FORMAT = 1
+REFERENCE_FORMAT = 2  # 2: the cloth mask after each step (mask IoU)
 
 
 @dataclass(frozen=True)
 class Reference:
     positions_after: np.ndarray  # (S, N, 3): the oracle's cloth after each step
     depth_after: np.ndarray  # (S, H, W) float32: subgoal frames for goal-conditioned methods
+    mask_after: np.ndarray | None = None  # (S, H, W) bool: the oracle's cloth mask
     diverged: str | None = None
 
 
@@ -61,16 +62,21 @@ def reference_from_rollout(result: RolloutResult) -> Reference:
         frames.append(result.final_frame)
     depth = (np.stack([f.depth for f in frames]).astype(np.float32) if frames
              else np.zeros((0, 1, 1), np.float32))
-    return Reference(positions_after=positions, depth_after=depth, diverged=result.diverged)
+    masks = (np.stack([s.mask_after for s in result.steps]).astype(bool) if result.steps
+             else np.zeros((0, 1, 1), bool))
+    return Reference(positions_after=positions, depth_after=depth, mask_after=masks,
+                     diverged=result.diverged)
 
 
 def _read_reference(data: np.lib.npyio.NpzFile) -> Reference:
     positions, depth = data["positions_after"], data["depth_after"]
+    masks = data["mask_after"]
     diverged = str(data["diverged"]) or None
     if (positions.ndim != 3 or positions.shape[-1] != 3 or depth.ndim != 3
+            or masks.ndim != 3 or len(masks) != len(positions)
             or not np.isfinite(positions).all()):
-        raise BadEntry(f"arrays of shape {positions.shape} and {depth.shape}")
-    return Reference(positions, depth, diverged)
+        raise BadEntry(f"arrays of shape {positions.shape}, {depth.shape} and {masks.shape}")
+    return Reference(positions, depth, masks.astype(bool), diverged)
 
 
 def load_reference(path: Path) -> Reference | None:
@@ -82,4 +88,5 @@ def save_reference(path: Path, reference: Reference) -> None:
     with atomic_write(path) as handle:
         np.savez_compressed(handle, positions_after=reference.positions_after,
                             depth_after=reference.depth_after,
+                            mask_after=reference.mask_after,
                             diverged=np.array(reference.diverged or ""))

@@ -64,7 +64,13 @@ def test_refused_actions_fail_their_steps_and_the_episode_goes_on(tmp_path, shar
         (oracle,) = [s for s in record["steps"] if not s["method_acts"]]
         assert oracle["grasped_vertices"] > 0 and oracle["error_m"] is not None
     stats = json.loads((out / "summary.json").read_text())["splits"]["si"]
-    assert {k: stats[k] for k in ("episodes", "steps", "success_rate", "refused_steps",
-                                  "method_error_episodes", "diverged_episodes")} == {
-        "episodes": 2, "steps": 6, "success_rate": 0.0, "refused_steps": 6,
-        "method_error_episodes": 0, "diverged_episodes": 0}
+    assert {k: stats[k] for k in ("episodes", "steps", "method_steps",
+                                  "method_step_success_rate", "episode_success_rate",
+                                  "refused_steps", "method_error_episodes",
+                                  "diverged_episodes")} == {
+        "episodes": 2, "steps": 8, "method_steps": 6, "method_step_success_rate": 0.0,
+        "episode_success_rate": 0.0, "refused_steps": 6, "method_error_episodes": 0,
+        "diverged_episodes": 0}
+    # the paper's rate counts the two oracle steps, whatever they scored on the cloth left
+    oracle_passed = sum(s["success"] for r in records for s in r["steps"] if not s["method_acts"])
+    assert stats["success_rate"] == oracle_passed / 8
