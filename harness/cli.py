@@ -60,6 +60,9 @@ def _eval_args(parser: argparse.ArgumentParser) -> None:
                         help="result directory (default: runs/<method>-<task>-<preset>)")
     parser.add_argument("--method-config", type=_json_object, default={},
                         help='method options as JSON, e.g. \'{"pick_offset_m": 0.03}\'')
+    parser.add_argument("--fail-fast", action="store_true",
+                        help="stop at the first exception the method raises, with its "
+                             "traceback (default: record it as a method error and go on)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -112,16 +115,19 @@ def cmd_list() -> None:
     from harness.methods.registry import get_method, list_methods
     from tasks.registry import SPLITS, get_task, list_tasks
 
+    tasks = {name: get_task(name).describe() for name in list_tasks()}
+    methods = list_methods()
+    width = max(len(name) for name in [*tasks, *methods])  # plugins' names included
+    cloth_width = max(len(info["cloth"]) for info in tasks.values())
     print("tasks:")
-    for name in list_tasks():
-        info = get_task(name).describe()
-        print(f"  {name:10s} {info['cloth']:10s} {info['steps']} steps; "
+    for name, info in tasks.items():
+        print(f"  {name:{width}s} {info['cloth']:{cloth_width}s} {info['steps']} steps; "
               f"seen sub-tasks: {', '.join(info['seen_subtasks'])}; "
               f"unseen: {', '.join(info['unseen_subtasks'])}")
     print("splits: " + ", ".join(SPLITS))
     print("methods:")
-    for name in list_methods():
-        print(f"  {name:10s} {get_method(name).description}")
+    for name in methods:
+        print(f"  {name:{width}s} {get_method(name).description}")
 
 
 def _eval_config(args: argparse.Namespace, task: str, out: Path, checkpoint: str | None):
@@ -130,7 +136,7 @@ def _eval_config(args: argparse.Namespace, task: str, out: Path, checkpoint: str
     return EvalConfig(method=args.method, task=task, out=out,
                       splits=args.split, episodes=args.episodes, seed=args.seed,
                       sim_preset=args.preset, checkpoint=checkpoint, workers=args.workers,
-                      method_config=args.method_config,
+                      method_config=args.method_config, fail_fast=args.fail_fast,
                       cache_dir=args.cache, progress=not args.no_progress)
 
 
@@ -145,7 +151,7 @@ def _task_outs(args: argparse.Namespace) -> list[tuple[str, Path]]:
     return [(tasks[0], base)]
 
 
-def cmd_eval(args: argparse.Namespace, checkpoint: str | None) -> list[dict]:
+def cmd_eval(args: argparse.Namespace, checkpoint: str | None) -> list[tuple[dict, Path]]:
     """Evaluate on one task or on every task (`--task all`): one printed row per task."""
     from harness.evaluation import evaluate
     from harness.tables import summary_row, validate_rate
@@ -166,7 +172,19 @@ def cmd_eval(args: argparse.Namespace, checkpoint: str | None) -> list[dict]:
         print(summary_row(summary, args.rate))
     for _, out in summaries:
         print(f"summary: {out / 'summary.json'}")
-    return [summary for summary, _ in summaries]
+    return summaries
+
+
+def method_error_line(summary: dict, out: Path) -> str | None:
+    """The closing line of a run whose method raised, or None when it never did."""
+    from harness.evaluation import ERRORS, method_errors
+
+    count = method_errors(summary)
+    if not count:
+        return None
+    episodes = "episode" if count == 1 else "episodes"
+    return (f"harness: {count} {episodes} ended in a method error (tracebacks in "
+            f"{out / ERRORS})")
 
 
 def cmd_demos(args: argparse.Namespace) -> Path:
@@ -222,29 +240,42 @@ def cmd_render(args: argparse.Namespace) -> Path:
     return path
 
 
-def cmd_run(args: argparse.Namespace) -> list[dict]:
+def cmd_run(args: argparse.Namespace) -> list[tuple[dict, Path]]:
     """Demonstrations (cached) + training (learners) + evaluation, one row per task.
 
     With `--task all` the method trains once on every task's demonstrations and the one
     checkpoint is evaluated on every task, as Deng et al. and BiFold do.
     """
+    from harness.evaluation import LOCK
+    from harness.locks import exclusive_lock
     from harness.methods.registry import get_method
+    from harness.paths import writable_directory
 
     method = get_method(args.method)
-    demo_args = argparse.Namespace(**{**vars(args), "episodes": args.demos, "out": None})
-    dataset = cmd_demos(demo_args)
-    checkpoint = None
-    if method.needs_training:
-        train_args = argparse.Namespace(**{**vars(args), "dataset": dataset,
-                                           "out": _default_out(args) / "checkpoint"})
-        checkpoint = str(cmd_train(train_args))
-    return cmd_eval(args, checkpoint)
+    out = writable_directory(_default_out(args), "--out")
+    with exclusive_lock(out / LOCK, str(out)):  # the checkpoint is written there too
+        demo_args = argparse.Namespace(**{**vars(args), "episodes": args.demos, "out": None})
+        dataset = cmd_demos(demo_args)
+        checkpoint = None
+        if method.needs_training:
+            train_args = argparse.Namespace(**{**vars(args), "dataset": dataset,
+                                               "out": out / "checkpoint"})
+            checkpoint = str(cmd_train(train_args))
+        return cmd_eval(args, checkpoint)
+
+
+def _stdout_closed() -> int:
+    """`harness list | head`: the reader left; end quietly, as other Unix tools do."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())  # the interpreter's final flush goes nowhere
+    return 1
 
 
 def main(argv: list[str] | None = None) -> int:
     from harness.data import DatasetError
 
     args = build_parser().parse_args(argv)
+    evaluated: list[tuple[dict, Path]] = []
     try:
         if args.command == "list":
             cmd_list()
@@ -253,15 +284,26 @@ def main(argv: list[str] | None = None) -> int:
         elif args.command == "train":
             cmd_train(args)
         elif args.command == "eval":
-            cmd_eval(args, args.checkpoint)
+            evaluated = cmd_eval(args, args.checkpoint)
         elif args.command == "render":
             cmd_render(args)
         elif args.command == "run":
-            cmd_run(args)
-    except (ValueError, FileNotFoundError, DatasetError) as err:
+            evaluated = cmd_run(args)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        return _stdout_closed()
+    except (ValueError, DatasetError) as err:
         print(f"harness: error: {err}", file=sys.stderr)
         return 2
-    return 0
+    except OSError as err:  # the environment (disk, permissions), not a bug: one line
+        where = f"{err.filename}: " if err.filename else ""
+        print(f"harness: error: {where}{err.strerror or err}", file=sys.stderr)
+        return 2
+    lines = [line for summary, out in evaluated
+             if (line := method_error_line(summary, out)) is not None]
+    for line in lines:
+        print(line, file=sys.stderr)
+    return 1 if lines else 0
 
 
 if __name__ == "__main__":

@@ -10,6 +10,9 @@ the episode count even when all of its steps are dropped (docs/protocol.md).
 `task="all"` writes one dataset with `episodes` demonstrations of every task, in task then
 seed order: Deng and BiFold train one model on all five tasks (`All_{n}.pkl`). A dataset is
 cached by its generation parameters, so `harness run` generates it once.
+
+Two processes asking for the same dataset take turns on a lock beside it: the second
+waits, then finds and checks the first one's dataset instead of writing it again.
 """
 
 from __future__ import annotations
@@ -29,6 +32,8 @@ from harness.data import (
     software_versions,
 )
 from harness.episodes import RolloutResult, RolloutSpec, rollout
+from harness.locks import exclusive_lock
+from harness.paths import writable_directory
 from harness.sim.camera import Camera
 from harness.sim.config import get_preset
 from harness.sim.isolation import isolated_map
@@ -49,6 +54,12 @@ class DemoConfig:
     out: Path | None = None  # default: a directory in the cache, named by the parameters
     workers: int = 1
     progress: bool = True
+
+    def __post_init__(self) -> None:
+        if self.episodes < 1:
+            raise ValueError(f"--episodes must be at least 1, got {self.episodes}")
+        if self.workers < 1:
+            raise ValueError(f"--workers must be at least 1, got {self.workers}")
 
     def parameters(self) -> dict:
         return {"demo_format": DEMO_FORMAT, "task": self.task,
@@ -78,9 +89,18 @@ def generate_demos(config: DemoConfig) -> Path:
     """The dataset's path: found in the cache (parameters checked) or generated now."""
     parameters = config.parameters()
     path = config.out or dataset_path_for(config.cache_dir / "datasets", parameters)
-    if path.exists():
-        DemoDataset(path, expected_parameters=parameters)  # validates, or a clear error
-        return path
+    writable_directory(config.cache_dir, "the cache")
+    writable_directory(path.parent, "the dataset's directory")
+    with exclusive_lock(path.parent / f".{path.name}.lock", f"dataset {path}", wait=True):
+        if path.exists():
+            # the parameters, then every file's checksum, or a one-line DatasetError
+            DemoDataset(path, expected_parameters=parameters).verify_files()
+            return path
+        _write_demos(config, parameters, path)
+    return path
+
+
+def _write_demos(config: DemoConfig, parameters: dict, path: Path) -> None:
     plans = [get_task(name).plan("train", config.seed + e)
              for name in expand_tasks(config.task) for e in range(config.episodes)]
     specs = [RolloutSpec(plan=p, method="oracle", sim_preset=config.sim_preset,
@@ -113,4 +133,3 @@ def generate_demos(config: DemoConfig) -> Path:
     if skipped:
         print(f"warning: {len(skipped)} demo episodes diverged and were left out "
               f"({', '.join(skipped)})", file=sys.stderr)
-    return path
