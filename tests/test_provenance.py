@@ -129,10 +129,13 @@ def _pip_show(names: list[str]) -> dict[str, str]:
         if "Name" in fields:
             name = metadata.metadata(fields["Name"])["Name"]
             licence = fields.get("License-Expression") or fields.get("License", "")
-            # Older pips print an empty License: for PEP 639 packages; read the expression.
-            reported[name.lower()] = licence or metadata.metadata(name).get(
-                "License-Expression", ""
-            )
+            meta = metadata.metadata(name)
+            classifiers = [c.split(" :: ")[-1] for c in meta.get_all("Classifier") or []
+                           if c.startswith("License ::")]
+            # Older pips print an empty License: for PEP 639 packages; read the expression,
+            # and where a package declares neither, its licence classifier.
+            reported[name.lower()] = (licence or meta.get("License-Expression", "")
+                                      or "; ".join(classifiers))
     return reported
 
 
