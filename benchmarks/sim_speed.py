@@ -59,7 +59,7 @@ def triangle_fold(mesh: ClothMesh):
 def corner_fold(mesh: ClothMesh):
     """Bottom-right corner to the centre; moved = the corner triangle that folds over."""
     v = mesh.vertices
-    a, c = _kp(mesh, "bottom_right"), _kp(mesh, "centre")
+    a, c = _kp(mesh, "bottom_right"), _kp(mesh, "center")
     moves = [GripperMove(tuple(a), tuple(c))]
     mid = (a + c)[:2] / 2
     n = (a - c)[:2] / np.linalg.norm((a - c)[:2])

@@ -18,8 +18,8 @@ from tqdm import tqdm
 
 import harness
 from harness.atomic_files import atomic_write
-from harness.data import parameters_digest
 from harness.episodes import RolloutResult, RolloutSpec, rollout
+from harness.jsonvalues import parameters_digest
 from harness.locks import exclusive_lock
 from harness.methods.registry import get_method
 from harness.metrics import SUCCESS_THRESHOLD_M, mask_iou, mean_vertex_distance, summarise_split

@@ -15,8 +15,8 @@ import numpy as np
 
 from harness.atomic_files import atomic_write
 from harness.cache_files import BadEntry, read_npz_entry
-from harness.data import parameters_digest
 from harness.episodes import RolloutResult, RolloutSpec
+from harness.jsonvalues import parameters_digest
 from harness.sim.config import get_preset
 
 REFERENCE_FORMAT = 2  # 2: the cloth mask after each step (mask IoU)

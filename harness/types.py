@@ -14,7 +14,6 @@ from harness.sim.camera import Camera
 from tasks.plan import StepPlan
 
 ARMS = ("left", "right")
-UNIMANUAL_ARM = "right"
 
 
 @dataclass(frozen=True)

@@ -29,8 +29,6 @@ import random
 from tasks.plan import ClothSetup
 from tasks.registry import appearance_seed
 
-CLOTH_KINDS: tuple[str, ...] = ("square", "rectangle", "tshirt", "trousers")
-
 SQUARE_SIDE_M = (0.28, 0.375)
 RECTANGLE_LONG_SIDE_M = (0.28, 0.375)
 RECTANGLE_RATIO = (0.7, 0.9)
@@ -61,7 +59,8 @@ def _size(rng: random.Random, kind: str) -> tuple[float, float]:
         return width, width * rng.uniform(*TSHIRT_HEIGHT_RATIO)
     if kind == "trousers":
         return rng.uniform(*TROUSERS_WIDTH_M), rng.uniform(*TROUSERS_HEIGHT_M)
-    raise ValueError(f"unknown cloth kind {kind!r}; valid kinds: {', '.join(CLOTH_KINDS)}")
+    raise ValueError(f"unknown cloth kind {kind!r}; valid kinds: "
+                     f"{', '.join(ROTATION_RANGE_DEG)}")
 
 
 def draw_cloth(rng: random.Random, kind: str, split: str) -> ClothSetup:

@@ -9,22 +9,16 @@ again on opening, which catches a hand-edited or colliding directory.
 
 from __future__ import annotations
 
-import hashlib
 import os
 import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from harness.data.jsonvalues import canonical_json
 from harness.data.reader import DemoDataset
+from harness.jsonvalues import parameters_digest
 
 DIGEST_CHARS = 16
-
-
-def parameters_digest(parameters: Mapping[str, Any]) -> str:
-    """Full SHA-256 hex digest of the canonical JSON of `parameters`."""
-    return hashlib.sha256(canonical_json(dict(parameters)).encode("ascii")).hexdigest()
 
 
 def dataset_path_for(cache_root: str | os.PathLike, parameters: Mapping[str, Any]) -> Path:

@@ -19,7 +19,6 @@ import numpy as np
 from harness.data import zarr_store
 from harness.data.episode import STEP_ARRAYS, DemoEpisode, DemoStep
 from harness.data.errors import DatasetError
-from harness.data.jsonvalues import differing_keys, jsonable
 from harness.data.manifest import manifest_problem
 from harness.data.schema import (
     EPISODE_ATTRS,
@@ -28,6 +27,7 @@ from harness.data.schema import (
     FORMAT_VERSION,
     episode_key,
 )
+from harness.jsonvalues import differing_keys, jsonable
 
 
 def _one_line(exc: BaseException) -> str:

@@ -31,9 +31,9 @@ import numpy as np
 
 from harness.data import zarr_store
 from harness.data.episode import STEP_ARRAYS, DemoEpisode
-from harness.data.jsonvalues import jsonable
 from harness.data.manifest import WRITER_LOCK, build_manifest
 from harness.data.schema import EPISODES_GROUP, FORMAT, FORMAT_VERSION, episode_key
+from harness.jsonvalues import jsonable
 
 # Images are chunked one step per chunk (a reader of one step decodes one frame); the
 # small per-step arrays are one chunk per episode.

@@ -72,10 +72,6 @@ class Camera:
         c2w = self.camera_to_world
         return cam @ c2w[:3, :3].T + c2w[:3, 3]
 
-    def ground_pixel_to_world(self, pixels: np.ndarray, z: float = 0.0) -> np.ndarray:
-        """Pixels -> points on the horizontal plane at height z (for place targets)."""
-        return self.pixel_to_world(pixels, self.eye_height - z)
-
     def to_dict(self) -> dict:
         return {
             "width": self.width, "height": self.height, "fov_deg": self.fov_deg,

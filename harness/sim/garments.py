@@ -26,7 +26,7 @@ from harness.sim.polygon_mesher import check_mesh, triangulate_polygon
 
 GRID_KEYPOINT_NAMES = (
     "top_left", "top_middle", "top_right",
-    "middle_left", "centre", "middle_right",
+    "middle_left", "center", "middle_right",
     "bottom_left", "bottom_middle", "bottom_right",
 )
 GRID_KINDS: tuple[str, ...] = ("square", "rectangle")
@@ -34,11 +34,6 @@ GARMENT_KINDS: tuple[str, ...] = tuple(GARMENT_OUTLINES)
 CLOTH_KINDS: tuple[str, ...] = GRID_KINDS + GARMENT_KINDS
 
 _MAX_TURN_DEG = 20.0
-
-
-def cloth_kinds() -> tuple[str, ...]:
-    """All kinds `make_cloth_mesh` builds (grid cloths first, then garments)."""
-    return CLOTH_KINDS
 
 
 def grid_mesh(kind: str, width: float, height: float, vertices_per_side: int) -> ClothMesh:

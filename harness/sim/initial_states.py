@@ -13,8 +13,6 @@ process would make its next episode differ from one that found the state in the 
 
 from __future__ import annotations
 
-import hashlib
-import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Protocol
@@ -23,6 +21,7 @@ import numpy as np
 
 from harness.atomic_files import atomic_write
 from harness.cache_files import BadEntry, read_npz_entry
+from harness.jsonvalues import parameters_digest
 from harness.sim.config import SimConfig
 from harness.sim.garments import make_cloth_mesh
 from harness.sim.isolation import run_isolated
@@ -60,9 +59,8 @@ class ClothSetupLike(Protocol):
 
 
 def cache_key(spec: InitialStateSpec, config: SimConfig) -> str:
-    blob = json.dumps({"format": CACHE_FORMAT, "spec": asdict(spec), "sim": config.key()},
-                      sort_keys=True, default=float)
-    return hashlib.sha256(blob.encode()).hexdigest()[:24]
+    return parameters_digest({"format": CACHE_FORMAT, "spec": asdict(spec),
+                              "sim": config.key()})[:24]
 
 
 def _settle_job(spec: InitialStateSpec, config: SimConfig) -> np.ndarray:

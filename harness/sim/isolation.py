@@ -2,7 +2,7 @@
 
 Why: PyBullet is bitwise deterministic across fresh processes, but a second episode in a
 process that already simulated one differs by about a centimetre, even after
-`resetSimulation` or reconnecting (NOTES.md §6: state survives inside the engine). So every
+`resetSimulation` or reconnecting (docs/simulator.md: state survives inside the engine). So every
 episode gets a process of its own.
 
 How: a multiprocessing *forkserver* whose server imports numpy, pybullet and this package

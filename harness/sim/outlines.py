@@ -6,8 +6,8 @@ bounding box exactly [-0.5, 0.5]^2 so that scaling by (width, height) gives a ga
 exactly that extent, in the canonical pose: flat, centred at the origin, neckline or
 waistband at +y, image-left = world -x. Polygons are counter-clockwise seen from +z.
 
-Keypoint numbering (why it is what it is). The oracle folds by keypoint id (NOTES.md
-section 1, Deng et al.), so the ids are chosen to make the protocol's folds meaningful:
+Keypoint numbering (why it is what it is). The oracle folds by keypoint id (Deng et al.;
+docs/protocol.md), so the ids are chosen to make the protocol's folds meaningful:
 
 - T-shirt: sleeves fold 2->3 (left) and 5->4 (right), then the hem folds up 6->0, 7->1.
   0/1 are the left/right shoulder points, directly above the hem corners 6/7, so 6->0

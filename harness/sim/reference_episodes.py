@@ -30,7 +30,7 @@ def keypoint(mesh: ClothMesh, positions: np.ndarray, name: str) -> np.ndarray:
     return positions[mesh.keypoints[mesh.keypoint_names.index(name)]]
 
 
-def corner_to_centre_episode(rotation_deg: float = 10.0) -> np.ndarray:
+def corner_to_center_episode(rotation_deg: float = 10.0) -> np.ndarray:
     """A whole small episode (load, settle, one fold); returns the final positions."""
     config = tiny()
     mesh = square(config, rotation_deg)
@@ -39,7 +39,7 @@ def corner_to_centre_episode(rotation_deg: float = 10.0) -> np.ndarray:
         sim.settle()
         x = sim.positions()
         pick = keypoint(mesh, x, "bottom_right")
-        place = 0.9 * keypoint(mesh, x, "centre") + 0.1 * pick
+        place = 0.9 * keypoint(mesh, x, "center") + 0.1 * pick
         sim.pick_and_place([GripperMove(tuple(pick), tuple(place))], PickPlaceParams())
         return sim.positions()
 

@@ -8,7 +8,6 @@ import pytest
 from harness.sim.garments import (
     CLOTH_KINDS,
     GARMENT_KINDS,
-    cloth_kinds,
     make_cloth_mesh,
     resample_outline,
     scaled_outline,
@@ -49,7 +48,6 @@ def kp(mesh, name: str) -> np.ndarray:
 
 
 def test_kinds_listed():
-    assert cloth_kinds() == CLOTH_KINDS
     assert set(CLOTH_KINDS) == {"square", "rectangle", "tshirt", "trousers", "skirt", "top"}
     assert set(GARMENT_KINDS) == set(GARMENT_OUTLINES)
 

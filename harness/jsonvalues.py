@@ -1,4 +1,8 @@
-"""Canonical JSON for attributes and parameters: one spelling per value.
+"""Canonical JSON and the one digest of parameters: one spelling per value.
+
+A bottom-layer module (numpy and the standard library only), so that every cache key in
+the package (settled initial states in `harness.sim`, datasets in `harness.data`, oracle
+references and run identities in the protocol) is hashed the same way.
 
 Datasets are cached by a hash of their parameters and must be byte-identical when written
 twice, so every dict that reaches the disk goes through `jsonable` first: keys sorted,
@@ -8,6 +12,7 @@ exactly (NaN, objects) refused with the path of the offending value.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 from collections.abc import Mapping
@@ -46,6 +51,11 @@ def canonical_json(value: Any) -> str:
     """The one JSON text of `value` (sorted keys, no spaces, ASCII)."""
     return json.dumps(jsonable(value), sort_keys=True, separators=(",", ":"),
                       ensure_ascii=True, allow_nan=False)
+
+
+def parameters_digest(parameters: Mapping[str, Any]) -> str:
+    """Full SHA-256 hex digest of the canonical JSON of `parameters`."""
+    return hashlib.sha256(canonical_json(dict(parameters)).encode("ascii")).hexdigest()
 
 
 def differing_keys(stored: Any, expected: Any, prefix: str = "") -> list[str]:
