@@ -59,7 +59,15 @@ def _kind(task: str, primitive: str) -> str:
 
 
 def oracle_episode(job: Job) -> EpisodeOutcome:
-    """The oracle's plan on `job.config` (runs in a fresh process)."""
+    """The oracle's plan on `job.config` (runs in a fresh process); a failure is recorded,
+    so one bad episode does not lose the others."""
+    try:
+        return _oracle_episode(job)
+    except Exception as exc:  # reported in the table's last column
+        return EpisodeOutcome([], [], [], [], [], diverged=f"error: {exc!r}")
+
+
+def _oracle_episode(job: Job) -> EpisodeOutcome:
     from harness.sim.errors import SimulationDiverged
     from harness.sim.initial_states import initial_cloth
     from harness.sim.pybullet_backend import PyBulletClothSim
@@ -115,21 +123,31 @@ def main() -> None:
     parser.add_argument("--tasks", nargs="+", default=list_tasks())
     parser.add_argument("--styles", nargs="+", default=list(PICK_PLACE_STYLES))
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--no-sensitivity", action="store_true",
+                        help="skip the displaced-pick runs (the sens columns)")
+    parser.add_argument("--set", nargs="*", default=[], metavar="FIELD=VALUE",
+                        help="SimConfig overrides, e.g. release_hold_seconds=0.2")
     args = parser.parse_args()
     base = get_preset(args.preset)
+    for item in args.set:
+        name, _, value = item.partition("=")
+        base = base.replace(**{name: type(getattr(base, name))(value)})
     if args.vertices is not None:
         base = base.replace(vertices_per_side=args.vertices)
     jobs = [Job(get_task(t).plan("si", seed), base.replace(pick_place_style=style), off)
             for t in args.tasks for style in args.styles for seed in args.seeds
-            for off in OFFSETS_M]
+            for off in (OFFSETS_M[:1] if args.no_sensitivity else OFFSETS_M)]
     results: dict[tuple[str, str, int, float], EpisodeOutcome] = {}
     for i, outcome in isolated_map(oracle_episode, jobs, workers=args.workers):
         job = jobs[i]
         results[(job.plan.task, job.config.pick_place_style, job.plan.seed, job.offset_m)] = outcome
+        if outcome.diverged:
+            print(f"{job.plan.task} seed {job.plan.seed} {job.config.pick_place_style} offset "
+                  f"{job.offset_m}: {outcome.diverged}", flush=True)
     print(f"preset {args.preset}, {base.vertices_per_side} vertices on the long side, "
-          f"si seeds {args.seeds}; distances in cm\n")
+          f"si seeds {args.seeds}, overrides {args.set or 'none'}; distances in cm\n")
     print("| task | style | steps | target | hem/leg target | drag | s/action "
-          "| sens 5 mm | sens 10 mm | diverged |")
+          "| sens 5 mm | sens 10 mm | failed |")
     print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|")
     for task in args.tasks:
         for style in args.styles:
@@ -143,7 +161,9 @@ def main() -> None:
                 drag += ref.drag
                 secs += ref.seconds
                 for off in sens:
-                    other = results[(task, style, seed, off)]
+                    other = results.get((task, style, seed, off))
+                    if other is None:
+                        continue
                     diverged += other.diverged is not None
                     sens[off] += [float(np.linalg.norm(a - b, axis=1).mean())
                                   for a, b in zip(ref.after, other.after, strict=False)]

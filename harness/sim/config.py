@@ -24,7 +24,10 @@ class SimConfig:
     """
 
     # integration
-    timestep: float = 1.0 / 360.0  # 1/480 folds no better at 17 x 17 and costs 33 % more
+    # 1/480, not 1/360: at 1/360 single-vertex drags of the `random` policy blew the cloth up
+    # (one vertex jumps 0.1-0.2 m in a step) in 4 of 20 Corner episodes; 1/480 costs ~33 %
+    # more per action (benchmarks/random_divergence.py)
+    timestep: float = 1.0 / 480.0
     gravity: float = -9.81
     # cloth material (mass-spring model; the OBJ rest shape defines spring rest lengths)
     cloth_mass: float = 0.5  # kg for the whole cloth
@@ -36,13 +39,17 @@ class SimConfig:
     repulsion: float = 0.5
     friction: float = 2.0
     ground_friction: float = 1.0
+    # The ground box's thickness (its top face is z = 0). A vertex pressed deeper than half
+    # of it is pushed out through the bottom face and falls away: at 0.1 m a random drag
+    # sent vertices to z = -0.11 (benchmarks/random_divergence.py).
+    ground_thickness: float = 1.0
     # mesh resolution: vertices along the longer side, passed to make_cloth_mesh
     vertices_per_side: int = 17
     # gripper. pick_place_style "deng": Deng et al.'s picker (the single vertex nearest the
     # picker centre within `picker_reach`; straight up, across at height, straight down; no
     # turn). "arc": every vertex within `grasp_radius`, a half-ellipse path, the patch turned
     # over along it. See trajectory.py and benchmarks/pick_place_style.py for why and how well.
-    pick_place_style: str = "arc"
+    pick_place_style: str = "deng"
     picker_reach: float = 0.06125  # metres from the picker centre (Deng: sphere 0.05 + 0.005
     # threshold + particle radius 0.00625)
     picker_height: float = 0.05  # metres: the picker centre's height when it grasps (Deng's
@@ -88,10 +95,11 @@ class SimConfig:
 
 
 PRESETS: dict[str, SimConfig] = {
-    # The documented default: 17 vertices along the longer side (289 on a square), dt 1/360,
+    # The documented default: 17 vertices along the longer side (289 on a square), dt 1/480,
     # the prototypes' stable material (k 100, damping 0.1, bending 0.5, margin 2 mm,
-    # repulsion 0.5, friction 2.0), a half-ellipse gripper path at 0.2 m/s; ~3-4 s per
-    # pick-and-place on one core (benchmarks/sim_speed.py).
+    # repulsion 0.5, friction 2.0), Deng's single-vertex picker (up, across, down) at
+    # 0.3 m/s, a 1 m thick ground; ~3-6 s per pick-and-place on one core
+    # (benchmarks/sim_speed.py, benchmarks/pick_place_style.py).
     "default": SimConfig(),
     # Coarse and fast, for tests and CPU smoke runs: 9 x 9 vertices.
     "tiny": SimConfig(vertices_per_side=9, grasp_radius=0.04, settle_max_seconds=0.6,

@@ -4,7 +4,8 @@ Why it is built this way (measured on PyBullet 3.2.7, see NOTES.md §6 and confi
 - the deformable world (RESET_USE_DEFORMABLE_WORLD) with a mass-spring OBJ cloth; gravity
   is set before `loadSoftBody`; simulation-mesh vertex order equals OBJ vertex order, so
   mesh vertex indices (keypoints) index `positions()` directly;
-- the ground is a thin box, not GEOM_PLANE: soft bodies float ~0.1 m above a plane shape;
+- the ground is a thick box, not GEOM_PLANE: soft bodies float ~0.1 m above a plane shape,
+  and a thin box lets a vertex pressed into it escape through its bottom face;
 - a gripper is a collision-free kinematic body that grasped vertices are anchored to; in
   the "deng" style it holds the single vertex nearest the picker and goes up, across and
   down (Deng et al.'s picker), in the "arc" style it holds a patch and follows a
@@ -73,11 +74,11 @@ class PyBulletClothSim:
         self._call(p.resetSimulation, p.RESET_USE_DEFORMABLE_WORLD)
         self._call(p.setGravity, 0.0, 0.0, cfg.gravity)  # before loadSoftBody (NOTES §6)
         self._call(p.setTimeStep, cfg.timestep)
-        half = [cfg.workspace_half_extent + 1.0] * 2 + [0.05]
+        half = [cfg.workspace_half_extent + 1.0] * 2 + [0.5 * cfg.ground_thickness]
         col = self._call(p.createCollisionShape, p.GEOM_BOX, halfExtents=half)
         vis = self._call(p.createVisualShape, p.GEOM_BOX, halfExtents=half,
                          rgbaColor=list(GROUND_RGBA))
-        self._ground = self._call(p.createMultiBody, 0, col, vis, basePosition=[0, 0, -0.05])
+        self._ground = self._call(p.createMultiBody, 0, col, vis, basePosition=[0, 0, -half[2]])
         self._call(p.changeDynamics, self._ground, -1, lateralFriction=cfg.ground_friction)
         self._grippers = [self._call(p.createMultiBody, 0, -1, -1, basePosition=list(_PARK))
                           for _ in range(MAX_GRIPPERS)]
