@@ -103,9 +103,8 @@ def generate_demos(config: DemoConfig) -> Path:
 def _write_demos(config: DemoConfig, parameters: dict, path: Path) -> None:
     plans = [get_task(name).plan("train", config.seed + e)
              for name in expand_tasks(config.task) for e in range(config.episodes)]
-    specs = [RolloutSpec(plan=p, method="oracle", sim_preset=config.sim_preset,
-                         camera=config.camera, state_cache=str(config.cache_dir / "states"),
-                         keep_frames=True) for p in plans]
+    specs = [RolloutSpec.oracle(p, config.sim_preset, config.camera,
+                                str(config.cache_dir / "states")) for p in plans]
     pending: dict[int, RolloutResult] = {}
     next_index, skipped, untaught = 0, [], 0
     bar = tqdm(total=len(plans), desc=f"demos ({config.task})", unit="ep",

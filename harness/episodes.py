@@ -1,19 +1,30 @@
 """One rollout of one episode plan: the loop that joins a task, the simulator and a policy.
 
 A rollout is a pure function of its `RolloutSpec` (plan, method, checkpoint, simulator
-preset, camera), run in a fresh process by the callers (`harness.sim.isolation`), because
-a PyBullet process that has already simulated one episode does not reproduce the next one
-bit for bit. The oracle reference of an episode is the same function with method "oracle".
+preset, camera), run in a fresh process (`harness.sim.isolation`), because a PyBullet
+process that has already simulated one episode does not reproduce the next one bit for
+bit. The oracle reference of an episode is the same function with method "oracle".
+
+Two ways to run it, with the same loop and so the same bits:
+
+* `rollout(spec)`: everything in one process, the method's policy built there too;
+* `serve_episode(conn, spec)`: an episode server (`harness.episode_servers`). The server
+  owns the simulator and performs the oracle's steps itself, so privileged data never
+  leaves it; for each method step it sends the observation to the parent, where the policy
+  lives (loaded once, acting on many episodes at once), and executes the action it gets
+  back.
 """
 
 from __future__ import annotations
 
 import traceback
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from multiprocessing.connection import Connection
 
 import numpy as np
 
-from harness.action_checks import check_action
+from harness.action_checks import Refusal, check_action
 from harness.actions import action_to_moves
 from harness.methods.base import Method, Policy
 from harness.methods.oracle import OraclePolicy
@@ -22,10 +33,10 @@ from harness.sim.camera import Camera
 from harness.sim.config import get_preset
 from harness.sim.errors import SimulationDiverged
 from harness.sim.protocol import ClothSim, PickPlaceParams, RenderedFrame
-from harness.types import Keyframe, Observation, Privileged
+from harness.types import Action, Keyframe, Observation, Privileged
 from tasks.plan import EpisodePlan, StepPlan
 
-CONTEXT_FRAMES = 3  # BiFold's H: previous keyframes given to every method
+DEFAULT_CONTEXT_FRAMES = Method.context_frames  # a method sets its own (BiFold: H = 3)
 
 
 @dataclass(frozen=True)
@@ -41,6 +52,14 @@ class RolloutSpec:
     state_cache: str | None = None  # directory of cached settled initial states
     keep_frames: bool = False  # keep each step's observation images (demos, pictures)
     subgoals: tuple[np.ndarray, ...] = ()  # reference depth after each step (goal methods)
+    context_frames: int = DEFAULT_CONTEXT_FRAMES  # previous keyframes in each observation
+
+    @classmethod
+    def oracle(cls, plan: EpisodePlan, sim_preset: str, camera: Camera,
+               state_cache: str | None) -> RolloutSpec:
+        """The all-oracle rollout of `plan` with its frames: references and demonstrations."""
+        return cls(plan=plan, method="oracle", sim_preset=sim_preset, camera=camera,
+                   state_cache=state_cache, keep_frames=True)
 
 
 @dataclass
@@ -96,14 +115,21 @@ def _make_policy(method: Method, spec: RolloutSpec) -> Policy:
     return method.build(spec.method_config, seed=spec.plan.seed)
 
 
-def _observation(frame: RenderedFrame, camera: Camera, step: StepPlan, plan: EpisodePlan,
-                 context: list[Keyframe], subgoals: tuple[np.ndarray, ...],
-                 keypoints: np.ndarray | None) -> Observation:
+def observation_at(frame: RenderedFrame, camera: Camera, step: StepPlan, plan: EpisodePlan,
+                   history: list[Keyframe], context_frames: int,
+                   subgoals: tuple[np.ndarray, ...], privileged: Privileged | None
+                   ) -> Observation:
+    """The observation of `step`: the frame it acts on, the last `context_frames` of the
+    keyframes before it (oracle steps included, oldest first) and the subgoal frames.
+
+    Evaluation and the demonstration datasets both build observations here, so a model
+    trains on exactly what it will be given.
+    """
+    context = tuple(history[-context_frames:]) if context_frames > 0 else ()
     return Observation(
         rgb=frame.rgb, depth=frame.depth, mask=frame.mask, camera=camera,
         instruction=step.instruction, task=plan.task, step_index=step.index,
-        context=tuple(context[-CONTEXT_FRAMES:]), subgoals=subgoals,
-        privileged=None if keypoints is None else Privileged(keypoints, step),
+        context=context, subgoals=subgoals, privileged=privileged, episode_seed=plan.seed,
     )
 
 
@@ -111,52 +137,90 @@ def _params(step: StepPlan, sim_speed: float) -> PickPlaceParams:
     return PickPlaceParams(lift_height=step.lift_height_m, speed=sim_speed * step.speed_scale)
 
 
+#: What acting on a method step gives: an action to execute, a refusal, or the method's error.
+Reply = Action | Refusal | MethodError
+
+
 def rollout(spec: RolloutSpec) -> RolloutResult:
-    """Run the plan: the method acts where `method_acts`, the oracle elsewhere."""
+    """Run the plan in this process: the method acts where `method_acts`, the oracle
+    elsewhere; the method's policy is built (or loaded) here, for this episode."""
+    method = get_method(spec.method)
+    try:
+        policy = _make_policy(method, spec)
+        policy.reset()
+    except Exception as exc:  # the method's bug: recorded, and the run goes on
+        return RolloutResult(initial_positions=np.zeros((0, 3)), steps=[],
+                             method_error=MethodError.current(exc, None))
+
+    def act(obs: Observation) -> Reply:
+        try:
+            action = policy.act(obs)
+        except Exception as exc:
+            return MethodError.current(exc, obs.step_index)
+        return check_action(action, spec.camera) or action
+
+    return run_episode(spec, act, privileged=method.privileged)
+
+
+def serve_episode(conn: Connection, spec: RolloutSpec, policy_here: bool) -> None:
+    """An episode server's life: run `spec`, asking the parent for each method step's
+    action (`("act", observation)` out, a `Reply` back), and send `("done", result)`.
+
+    `policy_here` (privileged methods, the oracle) builds the method's policy in the
+    server instead, as `rollout` does: privileged observations never leave this process.
+    """
+    if policy_here:
+        conn.send(("done", rollout(spec)))
+        return
+
+    def ask_parent(obs: Observation) -> Reply:
+        conn.send(("act", obs))
+        return conn.recv()
+
+    conn.send(("done", run_episode(spec, ask_parent, privileged=False)))
+
+
+def run_episode(spec: RolloutSpec, act_for_method: Callable[[Observation], Reply],
+                privileged: bool) -> RolloutResult:
+    """The one episode loop: oracle steps here, method steps through `act_for_method`.
+
+    `privileged` gives the method's observations the simulator's keypoints (only the
+    oracle's kind of method may read them).
+    """
     from harness.sim.initial_states import initial_cloth
     from harness.sim.pybullet_backend import PyBulletClothSim
 
     config = get_preset(spec.sim_preset)
     mesh = initial_cloth(spec.plan.cloth, config, spec.state_cache)
-    method = get_method(spec.method)
     oracle = OraclePolicy()
     sim: ClothSim = PyBulletClothSim(config)
     try:
         sim.load_cloth(mesh, appearance_seed=spec.plan.cloth.appearance_seed)
         result = RolloutResult(initial_positions=sim.positions(), steps=[])
-        try:
-            policy = _make_policy(method, spec)
-            policy.reset()
-        except Exception as exc:  # the method's bug: recorded, and the run goes on
-            result.method_error = MethodError.current(exc, None)
-            return result
-        context: list[Keyframe] = []
+        history: list[Keyframe] = []
         frame = sim.render(spec.camera)  # after each step, the next one's observation
         for step in spec.plan.steps:
             before = sim.positions()
             keypoints = mesh.keypoint_positions(before)
             by_method = step.method_acts
-            actor = policy if by_method else oracle
-            sees_truth = (not by_method) or method.privileged
-            obs = _observation(frame, spec.camera, step, spec.plan, context, spec.subgoals,
-                               keypoints if sees_truth else None)
-            try:
-                action = actor.act(obs)
-            except Exception as exc:
-                if not by_method:
-                    raise  # the oracle's exception is the harness's bug
-                result.method_error = MethodError.current(exc, step.index)
+            sees_truth = (not by_method) or privileged
+            obs = observation_at(frame, spec.camera, step, spec.plan, history,
+                                 spec.context_frames, spec.subgoals,
+                                 Privileged(keypoints, step) if sees_truth else None)
+            reply: Reply = act_for_method(obs) if by_method else oracle.act(obs)
+            if isinstance(reply, MethodError):
+                result.method_error = reply
                 return result
-            refusal = check_action(action, spec.camera) if by_method else None
-            if refusal is not None:  # never executed: the cloth stays as it is
+            if isinstance(reply, Refusal):  # never executed: the cloth stays as it is
                 result.steps.append(StepOutcome(
                     index=step.index, actor="method", instruction=step.instruction,
                     pick_px=None, place_px=None, pick_world=None, place_world=None, grasped=0,
                     positions_before=before, positions_after=before.copy(),
                     frame=frame if spec.keep_frames else None, mask_after=frame.mask,
-                    failure=refusal.failure, failure_detail=refusal.detail))
-                context.append(Keyframe(frame.rgb, frame.depth, frame.mask, step.instruction))
+                    failure=reply.failure, failure_detail=reply.detail))
+                history.append(Keyframe(frame.rgb, frame.depth, frame.mask, step.instruction))
                 continue
+            action = reply
             moves = action_to_moves(action, spec.camera, frame.depth)
             arm = next(iter(action.arms().values()))
             try:
@@ -174,7 +238,7 @@ def rollout(spec: RolloutSpec) -> RolloutResult:
                 positions_before=before, positions_after=after,
                 frame=acted_on if spec.keep_frames else None, mask_after=frame.mask,
             ))
-            context.append(Keyframe(acted_on.rgb, acted_on.depth, acted_on.mask,
+            history.append(Keyframe(acted_on.rgb, acted_on.depth, acted_on.mask,
                                     step.instruction))
         if spec.keep_frames:
             result.final_frame = frame

@@ -1,7 +1,8 @@
 """`harness eval`: the protocol of Deng et al. for one method on one task.
 
 Per split and episode: the oracle reference rollout (cached, shared by all methods), then
-the method's rollout, each in a fresh process; per step error against the reference;
+the method's rollout, each in a fresh episode server whose method steps the policy in this
+process answers (`harness.episode_servers`); per step error against the reference;
 one appended JSON line per finished episode; an interrupted run resumes from the records.
 """
 
@@ -18,6 +19,7 @@ from tqdm import tqdm
 
 import harness
 from harness.atomic_files import atomic_write
+from harness.episode_servers import run_episodes
 from harness.episodes import RolloutResult, RolloutSpec, rollout
 from harness.jsonvalues import parameters_digest
 from harness.locks import exclusive_lock
@@ -116,7 +118,8 @@ def _spec(config: EvalConfig, plan: EpisodePlan, subgoals=()) -> RolloutSpec:
     return RolloutSpec(plan=plan, method=config.method, checkpoint=config.checkpoint,
                        method_config=config.method_config, sim_preset=config.sim_preset,
                        camera=config.camera, state_cache=str(config.cache_dir / "states"),
-                       subgoals=tuple(subgoals))
+                       subgoals=tuple(subgoals),
+                       context_frames=get_method(config.method).context_frames)
 
 
 def score_episode(plan: EpisodePlan, episode: int, result: RolloutResult,
@@ -324,7 +327,10 @@ def _run_episodes(config: EvalConfig, plans: list[EpisodePlan], todo: list[Episo
     bar = tqdm(total=len(plans), initial=len(plans) - len(todo), unit="ep",
                desc=f"{config.method} on {config.task}", disable=not config.progress)
     run_id = config.run_id()
-    for k, result in isolated_map(rollout, specs, workers=config.workers):
+    served = run_episodes(specs, config.workers, method=config.method,
+                          checkpoint=config.checkpoint, config=config.method_config,
+                          seed=config.seed)
+    for k, result in served:
         plan = todo[k]
         episode = plan.seed - config.seed
         if result.method_error is not None:

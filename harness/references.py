@@ -48,8 +48,7 @@ def reference_path(cache_root: Path, spec: RolloutSpec) -> Path:
 
 def reference_spec(spec: RolloutSpec) -> RolloutSpec:
     """The spec of the all-oracle reference rollout of the same episode."""
-    return RolloutSpec(plan=spec.plan, method="oracle", sim_preset=spec.sim_preset,
-                       camera=spec.camera, state_cache=spec.state_cache, keep_frames=True)
+    return RolloutSpec.oracle(spec.plan, spec.sim_preset, spec.camera, spec.state_cache)
 
 
 def reference_from_rollout(result: RolloutResult) -> Reference:

@@ -68,3 +68,6 @@ class Observation:
     context: tuple[Keyframe, ...] = ()
     subgoals: tuple[np.ndarray, ...] = ()  # goal-conditioned methods (Foldsformer)
     privileged: Privileged | None = field(default=None, repr=False)
+    # the episode's seed: a policy shared by many episodes (`Method.batched`) derives any
+    # randomness from it and `step_index`, so its actions do not depend on the batching
+    episode_seed: int = 0

@@ -24,6 +24,15 @@ class Policy(ABC):
     def act(self, observation: Observation) -> Action:
         """The pick/place (pixels, per arm) for this observation."""
 
+    def act_batch(self, observations: list[Observation]) -> list[Action]:
+        """One action per observation, for the episodes running at once.
+
+        A batched method (`Method.batched`) overrides this to run its model once on the
+        whole batch; the default acts on each observation in turn. The actions must not
+        depend on which observations share a batch: results may not depend on --workers.
+        """
+        return [self.act(observation) for observation in observations]
+
     def save(self, directory: str | Path) -> None:
         """Write what `Method.load` needs to rebuild this policy."""
         directory = Path(directory)
@@ -46,14 +55,26 @@ class Method(ABC):
     """A registered method: how to get a policy, trained or not.
 
     Class attributes tell the harness what it may give the method:
-    `needs_training` (the run command trains before evaluating) and `privileged`
-    (only the oracle may read simulator truth in `Observation.privileged`).
+
+    - `needs_training`: the run command trains before evaluating;
+    - `privileged`: may read simulator truth in `Observation.privileged` (the oracle);
+      its policy then lives in each episode's server process, one per episode;
+    - `batched`: one policy, loaded once in the evaluating process, acts on the
+      observations of every running episode at once through `Policy.act_batch`. Such a
+      policy keeps no per-episode state: it derives any randomness from
+      `Observation.episode_seed` and `step_index`. When False (the default, and what
+      plugins written before it get), each episode has its own policy, built or loaded
+      with the episode's seed and `reset()` at the episode's start;
+    - `context_frames`: how many previous keyframes each observation carries (BiFold's
+      H = 3; 0 for a method that never looks back, which also sends less data).
     """
 
     name: ClassVar[str] = ""
     description: ClassVar[str] = ""
     needs_training: ClassVar[bool] = False
     privileged: ClassVar[bool] = False
+    batched: ClassVar[bool] = False
+    context_frames: ClassVar[int] = 3
 
     @abstractmethod
     def build(self, config: dict[str, Any], seed: int) -> Policy:

@@ -1,0 +1,220 @@
+"""Episode servers: many episodes at once, each in its own simulator process, one policy.
+
+Why: loading a policy inside every episode's process costs one import, one checkpoint
+load and, on a GPU, one CUDA context per episode. Here each episode runs in a fresh
+server process (forked from the clean forkserver of `harness.sim.isolation`, so episodes
+stay bit-for-bit reproducible), which owns the simulator and performs the oracle's steps
+itself; the method's policy lives in this process and acts on the observations of all
+running servers at once.
+
+Where the policy lives, by the method's class attributes (`harness.methods.base.Method`):
+
+* `privileged` (the oracle): in each server, one per episode, since privileged
+  observations never leave the server;
+* `batched`: here, built or loaded once, acting through `Policy.act_batch` on every
+  observation that is waiting when it is asked;
+* neither (plugins written before batching, the scripted floors): here, one policy per
+  episode, built or loaded with the episode's seed and reset at its start, exactly as
+  when the episode ran in one process.
+
+Results do not depend on `workers` or on how observations are batched: a server's bits
+depend only on its spec and on the actions it gets, and each action depends only on its
+observation (tests/harness/test_episode_servers.py).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from multiprocessing.connection import Connection, wait
+
+import numpy as np
+
+from harness.action_checks import check_action
+from harness.episodes import MethodError, Reply, RolloutResult, RolloutSpec, serve_episode
+from harness.methods.base import Method, Policy
+from harness.methods.registry import get_method
+from harness.sim.isolation import IsolatedProcessDied, _context
+from harness.types import Observation
+
+
+@dataclass
+class _Server:
+    """One running episode: its process, its pipe, and its own policy where it has one."""
+
+    index: int
+    spec: RolloutSpec
+    process: object
+    conn: Connection
+    policy: Policy | None = None  # per-episode policies only
+    waiting: Observation | None = None  # the observation it asked an action for
+
+
+@dataclass
+class SharedPolicy:
+    """How the policies of a run are made: once (batched) or per episode."""
+
+    method: Method
+    checkpoint: str | None
+    config: dict
+    seed: int
+    _shared: Policy | None = field(default=None, repr=False)
+    _shared_error: MethodError | None = field(default=None, repr=False)
+
+    def _make(self, seed: int) -> Policy:
+        if self.checkpoint is not None:
+            return self.method.load(self.checkpoint, seed=seed)
+        return self.method.build(dict(self.config), seed=seed)
+
+    def shared(self) -> Policy | MethodError:
+        """The batched method's one policy, made on first use (its error, if it fails)."""
+        if self._shared is None and self._shared_error is None:
+            try:
+                self._shared = self._make(self.seed)
+                self._shared.reset()
+            except Exception as exc:
+                self._shared_error = MethodError.current(exc, None)
+        return self._shared if self._shared is not None else self._shared_error
+
+    def for_episode(self, seed: int) -> Policy | MethodError:
+        """A fresh per-episode policy, reset, or the error that making it raised."""
+        try:
+            policy = self._make(seed)
+            policy.reset()
+        except Exception as exc:
+            return MethodError.current(exc, None)
+        return policy
+
+
+def _reply(policy: Policy, obs: Observation, camera) -> Reply:
+    """One `act`, checked; the method's exception becomes its episode's error."""
+    try:
+        return _checked(policy.act(obs), camera)
+    except Exception as exc:
+        return MethodError.current(exc, obs.step_index)
+
+
+def _replies(policy: Policy, observations: list[Observation], camera_of) -> list[Reply]:
+    """Act on a batch; when the batch raises, act one by one to find whose step did (a
+    batched policy keeps no per-episode state, so acting again changes nothing)."""
+    try:
+        actions = policy.act_batch(observations)
+        if len(actions) != len(observations):
+            raise ValueError(f"act_batch returned {len(actions)} actions for "
+                             f"{len(observations)} observations")
+    except Exception:
+        return [_reply(policy, obs, camera_of(obs)) for obs in observations]
+    return [_checked(a, camera_of(o)) for a, o in zip(actions, observations, strict=True)]
+
+
+def _checked(action: object, camera) -> Reply:
+    """The action, or its refusal: anything that is not a valid Action never reaches a
+    server (it might not even be picklable)."""
+    refusal = check_action(action, camera)
+    return refusal if refusal is not None else action  # type: ignore[return-value]
+
+
+def run_episodes(specs: Sequence[RolloutSpec], workers: int = 1, *, method: str | None = None,
+                 checkpoint: str | None = None, config: dict | None = None,
+                 seed: int = 0) -> Iterator[tuple[int, RolloutResult]]:
+    """Yield `(index, result)` for every spec as episodes finish, at most `workers` at once.
+
+    All specs run the same method (`method`, default the specs' own), made from
+    `checkpoint` or `config` as `harness eval` gives them. A server that dies without a
+    result raises `IsolatedProcessDied`; the other servers are then stopped.
+    """
+    if not specs:
+        return
+    name = method or specs[0].method
+    chosen = get_method(name)
+    maker = SharedPolicy(chosen, checkpoint, dict(config or {}), seed)
+    policy_here = chosen.privileged
+    ctx = _context()
+    todo = list(enumerate(specs))
+    todo.reverse()
+    running: dict[Connection, _Server] = {}
+    limit = max(1, workers)
+
+    def start(index: int, spec: RolloutSpec) -> RolloutResult | None:
+        """Start the server of `spec`; a result now when its policy cannot be made."""
+        policy = None
+        if not policy_here and not chosen.batched:
+            made = maker.for_episode(spec.plan.seed)
+            if isinstance(made, MethodError):
+                return RolloutResult(np.zeros((0, 3)), [], method_error=made)
+            policy = made
+        elif not policy_here:
+            made = maker.shared()
+            if isinstance(made, MethodError):
+                return RolloutResult(np.zeros((0, 3)), [], method_error=made)
+        parent, child = ctx.Pipe(duplex=True)
+        process = ctx.Process(target=serve_episode, args=(child, spec, policy_here),
+                              name=f"fold-harness-episode-{index}")
+        process.start()
+        child.close()
+        running[parent] = _Server(index, spec, process, parent, policy)
+        return None
+
+    try:
+        while todo or running:
+            while todo and len(running) < limit:
+                index, spec = todo.pop()
+                early = start(index, spec)
+                if early is not None:
+                    yield index, early
+            if not running:
+                continue
+            ready = wait(list(running))
+            # collect everything already sent, so one call acts on every waiting episode
+            while ready:
+                for conn in ready:
+                    server = running[conn]  # type: ignore[index]
+                    try:
+                        kind, payload = conn.recv()
+                    except EOFError:
+                        raise IsolatedProcessDied(
+                            f"episode server {server.index} exited with code "
+                            f"{_exit_code(server)} without a result") from None
+                    if kind == "act":
+                        server.waiting = payload
+                    else:  # "done"
+                        del running[conn]  # type: ignore[arg-type]
+                        conn.close()
+                        server.process.join()  # type: ignore[attr-defined]
+                        yield server.index, payload
+                idle = [c for c, s in running.items() if s.waiting is None]
+                ready = wait(idle, timeout=0) if idle else []
+            _answer([s for s in running.values() if s.waiting is not None], maker,
+                    chosen.batched)
+    finally:
+        for server in running.values():
+            if server.process.is_alive():  # type: ignore[attr-defined]
+                server.process.kill()  # type: ignore[attr-defined]
+            server.process.join()  # type: ignore[attr-defined]
+            server.conn.close()
+
+
+def _answer(waiting: list[_Server], maker: SharedPolicy, batched: bool) -> None:
+    """Act for every waiting server and send each its reply."""
+    if not waiting:
+        return
+    cameras = {id(s.waiting): s.spec.camera for s in waiting}
+
+    def camera_of(obs: Observation):
+        return cameras[id(obs)]
+
+    if batched:
+        policy = maker.shared()
+        assert isinstance(policy, Policy)
+        replies = _replies(policy, [s.waiting for s in waiting], camera_of)  # type: ignore[misc]
+    else:  # each episode's own policy, one observation at a time, as in one process
+        replies = [_reply(s.policy, s.waiting, s.spec.camera)  # type: ignore[arg-type]
+                   for s in waiting]
+    for server, reply in zip(waiting, replies, strict=True):
+        server.waiting = None
+        server.conn.send(reply)
+
+
+def _exit_code(server: _Server) -> int | None:
+    server.process.join(timeout=5)  # type: ignore[attr-defined]
+    return server.process.exitcode  # type: ignore[attr-defined]
