@@ -29,7 +29,7 @@ class PickPlaceParams:
 
     lift_height: float = 0.1  # metres above the pick height at the top of the path
     speed: float = 0.2  # metres per second along the gripper path (bounded speed)
-    grasp_radius: float | None = None  # None: the backend's config default
+    grasp_radius: float | None = None  # "arc" style only; None: the config default
     require_grasp: bool = False  # raise EmptyGraspError instead of reporting an empty grasp
 
 
