@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from harness.data import zarr_store
-from harness.data.episode import STEP_ARRAYS, DemoEpisode, DemoStep
+from harness.data.episode import FINAL_ARRAYS, STEP_ARRAYS, DemoEpisode, DemoStep
 from harness.data.errors import DatasetError
 from harness.data.manifest import manifest_problem
 from harness.data.schema import (
@@ -61,12 +61,21 @@ class DemoDataset:
             raise DatasetError(f"{self.path} has dataset format_version {version!r}; this "
                                f"harness reads version {FORMAT_VERSION}: delete it and run "
                                "`harness demos` again to regenerate it")
+        # no conversion from version 2: it dropped the non-training steps and the final
+        # frame, which the context and subgoal windows need and nothing can recompute
         self._attrs = attrs
         steps = attrs.get("episode_steps")
         if (not isinstance(steps, list) or attrs.get("num_episodes") != len(steps)
                 or not all(isinstance(s, int) and s > 0 for s in steps)):
             raise DatasetError(f"{self.path} is corrupt: bad episode index in root attributes")
         self._episode_steps: list[int] = steps
+        training = attrs.get("training_steps")
+        if (not isinstance(training, list) or len(training) != len(steps) or not all(
+                isinstance(t, list) and all(isinstance(i, int) and 0 <= i < n for i in t)
+                for t, n in zip(training, steps, strict=False))):
+            raise DatasetError(f"{self.path} is corrupt: bad training-step index in root "
+                               "attributes")
+        self._training_steps: list[list[int]] = training
         manifest = attrs.get("files")
         if not isinstance(manifest, dict) or not all(
                 isinstance(k, str) and isinstance(v, str) for k, v in manifest.items()):
@@ -102,8 +111,24 @@ class DemoDataset:
 
     @property
     def episode_steps(self) -> tuple[int, ...]:
-        """Number of steps of each episode."""
+        """Number of steps of each episode (every step of its plan)."""
         return tuple(self._episode_steps)
+
+    @property
+    def training_steps(self) -> tuple[tuple[int, int], ...]:
+        """(episode index, step index) of every demonstration step, in dataset order, read
+        from the root index (no episode is decoded)."""
+        return tuple((e, s) for e, steps in enumerate(self._training_steps) for s in steps)
+
+    @property
+    def num_training_steps(self) -> int:
+        return sum(len(t) for t in self._training_steps)
+
+    @property
+    def untaught_episodes(self) -> int:
+        """Episodes without a training step (a held-out sub-task drawn for every step):
+        stored, and counted toward the episode count as in Deng et al.'s data."""
+        return sum(not t for t in self._training_steps)
 
     def __len__(self) -> int:
         return len(self._episode_steps)
@@ -144,17 +169,29 @@ class DemoDataset:
                     raise DatasetError(f"{where}: {name} has {arr.shape[0]} steps, "
                                        f"expected {num_steps}")
                 arrays[name] = arr
-            texts = attrs["instructions"], attrs["step_subtasks"]
-            if any(not isinstance(t, list) or len(t) != num_steps for t in texts):
-                raise DatasetError(f"{where}: instructions / step_subtasks do not match "
-                                   f"its {num_steps} steps")
+            final = {}
+            for name in FINAL_ARRAYS:
+                if name not in group:
+                    raise DatasetError(f"{where} lacks array {name!r}")
+                final[name] = np.asarray(group[name][...])
+            lists = ("instructions", "step_subtasks", "step_indices", "training")
+            if any(not isinstance(attrs[k], list) or len(attrs[k]) != num_steps for k in lists):
+                raise DatasetError(f"{where}: {' / '.join(lists)} do not match its "
+                                   f"{num_steps} steps")
+            training = [i for i, t in enumerate(attrs["training"]) if t]
+            if training != self._training_steps[index]:
+                raise DatasetError(f"{where}: training steps {training} differ from the root "
+                                   f"index {self._training_steps[index]}")
             steps = tuple(
                 DemoStep(instruction=attrs["instructions"][s], subtask=attrs["step_subtasks"][s],
+                         index=attrs["step_indices"][s], training=attrs["training"][s],
                          **{name: arr[s] for name, arr in arrays.items()})
                 for s in range(num_steps))
             return DemoEpisode(task=attrs["task"], subtask=attrs["subtask"],
                                split=attrs["split"], seed=attrs["seed"], cloth=attrs["cloth"],
-                               camera=attrs["camera"], steps=steps)
+                               camera=attrs["camera"], steps=steps, **final)
+        except ValueError as e:  # a record that fails DemoStep / DemoEpisode's checks
+            raise DatasetError(f"{where}: {_one_line(e)}") from e
         except DatasetError:
             raise
         except zarr_store.STORE_ERRORS as e:
@@ -164,11 +201,17 @@ class DemoDataset:
         for i in range(len(self)):
             yield self.episode(i)
 
-    def steps(self) -> Iterator[tuple[int, int, DemoStep]]:
-        """Every step, flat: (episode index, step index, step), in dataset order."""
-        for i, episode in enumerate(self.episodes()):
-            for j, step in enumerate(episode.steps):
-                yield i, j, step
+    def steps(self, include_non_training: bool = False
+              ) -> Iterator[tuple[int, int, DemoStep]]:
+        """The demonstration steps, flat: (episode index, step index, step), in dataset
+        order; what a trainer iterates over. `include_non_training` adds the held-out steps
+        the oracle performed to keep the sequence going (context, not labels)."""
+        for i in range(len(self)):
+            if not include_non_training and not self._training_steps[i]:
+                continue  # nothing to yield: do not decode the episode
+            for step in self.episode(i).steps:
+                if step.training or include_non_training:
+                    yield i, step.index, step
 
     def verify_files(self) -> None:
         """Every file present with the bytes the writer recorded, and no other file

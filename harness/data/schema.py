@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 FORMAT = "fold-harness-demos"
-FORMAT_VERSION = 2  # 2: the root attributes carry a checksum manifest of every file
+# 2: the root attributes carry a checksum manifest of every file
+# 3: every step of the plan (step index, training flag), both arms (idle arm marked), the
+#    final frame; the root index lists each episode's training steps
+FORMAT_VERSION = 3
 EPISODES_GROUP = "episodes"
 EPISODE_ATTRS = ("task", "subtask", "split", "seed", "instructions", "step_subtasks",
-                 "cloth", "camera")
+                 "step_indices", "training", "cloth", "camera")
 
 
 def episode_key(index: int) -> str:

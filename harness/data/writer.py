@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from harness.data import zarr_store
-from harness.data.episode import STEP_ARRAYS, DemoEpisode
+from harness.data.episode import FINAL_ARRAYS, STEP_ARRAYS, DemoEpisode
 from harness.data.manifest import WRITER_LOCK, build_manifest
 from harness.data.schema import EPISODES_GROUP, FORMAT, FORMAT_VERSION, episode_key
 from harness.jsonvalues import jsonable
@@ -101,6 +101,7 @@ class DatasetWriter:
         self._root: Any = None
         self._episodes: Any = None
         self._episode_steps: list[int] = []
+        self._training_steps: list[list[int]] = []
         self._lock_fd: int | None = None
 
     # -- lifecycle -------------------------------------------------------------------
@@ -154,6 +155,8 @@ class DatasetWriter:
             "seed": int(episode.seed),
             "instructions": episode.instructions,
             "step_subtasks": episode.step_subtasks,
+            "step_indices": [s.index for s in episode.steps],
+            "training": [s.training for s in episode.steps],
             "cloth": dict(episode.cloth),
             "camera": dict(episode.camera),
         }, f"episode {index}")
@@ -163,7 +166,11 @@ class DatasetWriter:
             data = np.ascontiguousarray(episode.stacked(name))
             chunks = (1, *data.shape[1:]) if name in _PER_STEP_CHUNKS else data.shape
             zarr_store.write_array(group, name, data, chunks)
+        for name in FINAL_ARRAYS:
+            data = np.ascontiguousarray(getattr(episode, name))
+            zarr_store.write_array(group, name, data, data.shape)
         self._episode_steps.append(episode.num_steps)
+        self._training_steps.append(list(episode.training_steps))
         return index
 
     # -- internals -------------------------------------------------------------------
@@ -181,6 +188,7 @@ class DatasetWriter:
             "format_version": FORMAT_VERSION,
             "num_episodes": len(self._episode_steps),
             "episode_steps": list(self._episode_steps),
+            "training_steps": [list(t) for t in self._training_steps],
             "parameters": self.parameters,
             "versions": self.versions,
             "files": manifest,

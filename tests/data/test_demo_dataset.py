@@ -24,31 +24,46 @@ PARAMS = {"task": "tshirt", "split": "train", "episodes": 3, "seed": 0,
 VERSIONS = {"fold-harness": "0.1.0", "zarr": "test"}
 
 
-def make_step(rng: np.random.Generator, h: int = 6, w: int = 8, n: int = 5, k: int = 0) -> DemoStep:
-    return DemoStep(
+STEP_FIELDS = ("rgb", "depth", "mask", "arm_active", "arm_pick_px", "arm_place_px",
+               "arm_pick_world", "arm_place_world", "positions_before", "positions_after")
+
+
+def make_step(rng: np.random.Generator, h: int = 6, w: int = 8, n: int = 5, k: int = 0,
+              training: bool = True, arm: str = "right") -> DemoStep:
+    return DemoStep.one_arm(
+        arm, rng.uniform(0, w, 2), rng.uniform(0, w, 2), rng.normal(size=3),
+        rng.normal(size=3),
         instruction=f"Fold the left sleeve towards the inside. ({k})",
         subtask="left_sleeve" if k % 2 == 0 else "hem",
+        index=k, training=training,
         rgb=rng.integers(0, 256, (h, w, 3), dtype=np.uint8),
         depth=rng.uniform(0.6, 0.75, (h, w)).astype(np.float32),
         mask=rng.uniform(size=(h, w)) > 0.5,
-        pick_px=rng.uniform(0, w, 2),
-        place_px=rng.uniform(0, w, 2),
-        pick_world=rng.normal(size=3),
-        place_world=rng.normal(size=3),
         positions_before=rng.normal(size=(n, 3)),
         positions_after=rng.normal(size=(n, 3)),
     )
 
 
+def final_frame(rng: np.random.Generator, h: int = 6, w: int = 8) -> dict[str, np.ndarray]:
+    return {"final_rgb": rng.integers(0, 256, (h, w, 3), dtype=np.uint8),
+            "final_depth": rng.uniform(0.6, 0.75, (h, w)).astype(np.float32),
+            "final_mask": rng.uniform(size=(h, w)) > 0.5}
+
+
 def make_episodes(count: int = 3) -> list[DemoEpisode]:
+    """Episodes of 2 or 3 steps; episode 1's middle step is a non-training one and its
+    last acts with the left arm, so every new field takes both values."""
     rng = np.random.default_rng(7)
     episodes = []
     for e in range(count):
-        steps = tuple(make_step(rng, n=5 + e, k=k) for k in range(2 + e % 2))
+        steps = tuple(make_step(rng, n=5 + e, k=k, training=not (e == 1 and k == 1),
+                                arm="left" if (e == 1 and k == 2) else "right")
+                      for k in range(2 + e % 2))
         episodes.append(DemoEpisode(
             task="tshirt", subtask="left" if e % 2 else "right", split="train", seed=2 * e,
             cloth={"kind": "tshirt", "width_m": 0.5, "shift_m": (0.01, -0.02)},
-            camera={"width": 8, "height": 6, "fov_deg": 45.0}, steps=steps))
+            camera={"width": 8, "height": 6, "fov_deg": 45.0}, steps=steps,
+            **final_frame(rng)))
     return episodes
 
 
@@ -65,12 +80,16 @@ def assert_episodes_equal(a: DemoEpisode, b: DemoEpisode) -> None:
     assert dict(a.camera) == dict(b.camera)
     assert a.num_steps == b.num_steps
     for sa, sb in zip(a.steps, b.steps, strict=True):
-        assert (sa.instruction, sa.subtask) == (sb.instruction, sb.subtask)
-        for name in ("rgb", "depth", "mask", "pick_px", "place_px", "pick_world",
-                     "place_world", "positions_before", "positions_after"):
+        assert (sa.instruction, sa.subtask, sa.index, sa.training, sa.arms) == (
+            sb.instruction, sb.subtask, sb.index, sb.training, sb.arms)
+        for name in (*STEP_FIELDS, "pick_px", "place_px", "pick_world", "place_world"):
             x, y = getattr(sa, name), getattr(sb, name)
             assert x.dtype == y.dtype, name
             np.testing.assert_array_equal(x, y, err_msg=name)
+    for name in ("final_rgb", "final_depth", "final_mask"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.dtype == y.dtype, name
+        np.testing.assert_array_equal(x, y, err_msg=name)
 
 
 def tree_bytes(root: Path) -> dict[str, bytes]:
@@ -87,11 +106,21 @@ def test_round_trip(tmp_path):
     for i, ep in enumerate(episodes):
         assert_episodes_equal(ep, ds.episode(i))
     assert_episodes_equal(episodes[-1], ds.episode(-1))
+    every = list(ds.steps(include_non_training=True))
+    assert [(i, j) for i, j, _ in every] == [(0, 0), (0, 1), (1, 0), (1, 1), (1, 2),
+                                            (2, 0), (2, 1)]
+    np.testing.assert_array_equal(every[3][2].rgb, episodes[1].steps[1].rgb)
+    assert every[3][2].positions_after.shape == (6, 3)  # N differs between episodes
+    # what trainers iterate over by default: the training steps only, indices kept
     flat = list(ds.steps())
-    assert [(i, j) for i, j, _ in flat] == [(0, 0), (0, 1), (1, 0), (1, 1), (1, 2),
-                                           (2, 0), (2, 1)]
-    np.testing.assert_array_equal(flat[3][2].rgb, episodes[1].steps[1].rgb)
-    assert flat[3][2].positions_after.shape == (6, 3)  # N differs between episodes
+    assert [(i, j) for i, j, _ in flat] == [(0, 0), (0, 1), (1, 0), (1, 2), (2, 0), (2, 1)]
+    assert ds.training_steps == tuple((i, j) for i, j, _ in flat)
+    assert ds.num_training_steps == 6 and ds.untaught_episodes == 0
+    left = ds.episode(1).steps[2]
+    assert left.arms == ("left",) and left.arm_active.tolist() == [True, False]
+    assert not left.arm_pick_px[1].any()  # the idle arm: zeros, marked inactive
+    np.testing.assert_array_equal(left.pick_px, left.arm_pick_px[0])
+    np.testing.assert_array_equal(ds.episode(1).depth_after()[-1], episodes[1].final_depth)
     ds.validate()
     with pytest.raises(IndexError):
         ds.episode(3)
@@ -103,16 +132,23 @@ def test_stored_dtypes_and_layout(tmp_path):
     path = write(tmp_path / "demos", make_episodes(1))
     root = zarr.open_group(str(path), mode="r")
     attrs = dict(root.attrs)
-    assert attrs["format"] == "fold-harness-demos" and attrs["format_version"] == 2
+    assert attrs["format"] == "fold-harness-demos" and attrs["format_version"] == 3
+    assert attrs["episode_steps"] == [2] and attrs["training_steps"] == [[0, 1]]
     ep = root["episodes/000000"]
     assert set(dict(ep.attrs)) == {"task", "subtask", "split", "seed", "instructions",
-                                   "step_subtasks", "cloth", "camera"}
+                                   "step_subtasks", "step_indices", "training", "cloth",
+                                   "camera"}
+    assert ep.attrs["step_indices"] == [0, 1] and ep.attrs["training"] == [True, True]
     expected = {"rgb": ((2, 6, 8, 3), np.uint8), "depth": ((2, 6, 8), np.float32),
-                "mask": ((2, 6, 8), np.bool_), "pick_px": ((2, 2), np.float32),
-                "place_px": ((2, 2), np.float32), "pick_world": ((2, 3), np.float64),
-                "place_world": ((2, 3), np.float64),
+                "mask": ((2, 6, 8), np.bool_), "arm_active": ((2, 2), np.bool_),
+                "arm_pick_px": ((2, 2, 2), np.float32),
+                "arm_place_px": ((2, 2, 2), np.float32),
+                "arm_pick_world": ((2, 2, 3), np.float64),
+                "arm_place_world": ((2, 2, 3), np.float64),
                 "positions_before": ((2, 5, 3), np.float64),
-                "positions_after": ((2, 5, 3), np.float64)}
+                "positions_after": ((2, 5, 3), np.float64),
+                "final_rgb": ((6, 8, 3), np.uint8), "final_depth": ((6, 8), np.float32),
+                "final_mask": ((6, 8), np.bool_)}
     for name, (shape, dtype) in expected.items():
         assert ep[name].shape == shape and ep[name].dtype == dtype, name
 
@@ -246,19 +282,46 @@ def test_records_check_their_arrays():
     good = make_step(rng)
     assert good.pick_px.dtype == np.float32 and good.pick_world.dtype == np.float64
     fields = {name: getattr(good, name) for name in good.__dataclass_fields__}
+    assert good.arm_pick_px.dtype == np.float32 and good.arms == ("right",)
+    with pytest.raises(ValueError, match="arm_active marks no arm"):
+        DemoStep(**dict(fields, arm_active=np.zeros(2, bool)))
+    with pytest.raises(ValueError, match="arm_pick_px of an idle arm must be zeros"):
+        DemoStep(**dict(fields, arm_pick_px=np.ones((2, 2))))
+    with pytest.raises(ValueError, match="unknown arm 'middle'; valid arms: left, right"):
+        DemoStep.one_arm("middle", good.pick_px, good.place_px, good.pick_world,
+                         good.place_world, **{k: v for k, v in fields.items()
+                                              if not k.startswith("arm_")})
+    both = DemoStep(**dict(fields, arm_active=np.ones(2, bool),
+                           arm_pick_px=np.ones((2, 2))))
+    assert both.arms == ("left", "right")
+    with pytest.raises(ValueError, match="acts with 2 arms"):
+        _ = both.pick_px
+    with pytest.raises(ValueError, match="index must be a step index"):
+        DemoStep(**dict(fields, index=-1))
+    with pytest.raises(ValueError, match="training must be a bool"):
+        DemoStep(**dict(fields, training="yes"))
     with pytest.raises(ValueError, match="rgb must be uint8"):
         DemoStep(**dict(fields, rgb=good.rgb.astype(np.float32)))
     with pytest.raises(ValueError, match="mask must be bool"):
         DemoStep(**dict(fields, mask=good.mask.astype(np.uint8)))
     with pytest.raises(ValueError, match="depth has H"):
         DemoStep(**dict(fields, depth=np.zeros((5, 8), np.float32)))
-    with pytest.raises(ValueError, match=r"pick_px must have shape \(2\)"):
-        DemoStep(**dict(fields, pick_px=np.zeros(3)))
+    with pytest.raises(ValueError, match=r"arm_pick_px must have shape \(2, 2\)"):
+        DemoStep(**dict(fields, arm_pick_px=np.zeros(3)))
     with pytest.raises(ValueError, match="at least one step"):
         DemoEpisode(task="t", subtask="s", split="train", seed=0, steps=())
+    final = final_frame(rng)
     with pytest.raises(ValueError, match="vertices"):
         DemoEpisode(task="t", subtask="s", split="train", seed=0,
-                    steps=(good, make_step(rng, n=7)))
+                    steps=(good, make_step(rng, n=7, k=1)), **final)
+    with pytest.raises(ValueError, match=r"step 1 has index 0; an episode holds every step"):
+        DemoEpisode(task="t", subtask="s", split="train", seed=0, steps=(good, good),
+                    **final)
+    with pytest.raises(ValueError, match="needs its final frame"):
+        DemoEpisode(task="t", subtask="s", split="train", seed=0, steps=(good,))
+    with pytest.raises(ValueError, match=r"final_depth must have shape \(H, W\)"):
+        DemoEpisode(task="t", subtask="s", split="train", seed=0, steps=(good,),
+                    **dict(final, final_depth=np.zeros(3, np.float32)))
 
 
 def test_parameters_must_be_json(tmp_path):
@@ -319,12 +382,14 @@ def test_extra_file_and_old_version_are_refused(tmp_path):
     root_meta = path / "zarr.json" if (path / "zarr.json").exists() else path / ".zattrs"
     meta = json.loads(root_meta.read_text())
     attrs = meta.get("attributes", meta)
-    attrs["format_version"] = 1
-    del attrs["files"]
+    attrs["format_version"] = 2  # the previous format: training steps only, no final frame
+    del attrs["training_steps"]
     root_meta.write_text(json.dumps(meta))
-    with pytest.raises(DatasetError, match=r"format_version 1; this harness reads version 2: "
-                                           r"delete it and run `harness demos` again"):
+    with pytest.raises(DatasetError) as err:
         DemoDataset(path)
+    assert str(err.value) == (f"{path} has dataset format_version 2; this harness reads "
+                              "version 3: delete it and run `harness demos` again to "
+                              "regenerate it")
 
 
 def test_stale_partial_is_removed_but_a_live_writer_is_not(tmp_path):
