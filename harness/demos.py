@@ -2,10 +2,12 @@
 
 Training episodes use the `train` split only (seen templates; every sub-task choice, the
 held-out ones included, as in Deng et al.'s generator; the tasks package guarantees train
-and test episodes never coincide). Steps the plan marks as the method's are kept as
-demonstrations; the flagged ones (held-out sub-tasks the oracle performs to keep the
-sequence going) are dropped, as in Deng's dataset builder. A demonstration counts toward
-the episode count even when all of its steps are dropped (docs/protocol.md).
+and test episodes never coincide). Every step of a demonstration is stored: the ones the
+plan marks as the method's are its training steps; the flagged ones (held-out sub-tasks the
+oracle performs to keep the sequence going) are not trained on, as in Deng's dataset
+builder, but they are the context and subgoals of the steps after them, as in evaluation.
+A demonstration without a training step is stored too and counts toward the episode count
+(docs/protocol.md). A rollout that diverged is left out, with a warning.
 
 `task="all"` writes one dataset with `episodes` demonstrations of every task, in task then
 seed order: Deng and BiFold train one model on all five tasks (`All_{n}.pkl`). A dataset is
@@ -40,7 +42,10 @@ from harness.sim.isolation import isolated_map
 from tasks import expand_tasks, get_task
 from tasks.plan import EpisodePlan
 
-DEMO_FORMAT = 2  # 2: held-out choices drawn, as Deng's generator; multi-task `all`
+# 2: held-out choices drawn, as Deng's generator; multi-task `all`
+# 3: every step of every demonstration (training flag, both arms, final frame; dataset
+#    format_version 3), episodes without a training step stored too
+DEMO_FORMAT = 3
 
 
 @dataclass(frozen=True)
@@ -69,20 +74,35 @@ class DemoConfig:
                 "camera": self.camera.to_dict()}
 
 
+#: the arm the oracle acts with: `OraclePolicy` returns `Action.single` (the right arm);
+#: `StepOutcome` records the acting arm's pixels without naming it
+ORACLE_ARM = "right"
+
+
 def _episode(plan: EpisodePlan, result: RolloutResult, camera: Camera) -> DemoEpisode | None:
-    keep = {s.index for s in plan.steps if s.method_acts}
-    by_index = {s.index: s for s in plan.steps}
-    steps = tuple(
-        DemoStep(instruction=o.instruction, subtask=by_index[o.index].subtask,
-                 rgb=o.frame.rgb, depth=o.frame.depth, mask=o.frame.mask,
-                 pick_px=o.pick_px, place_px=o.place_px, pick_world=o.pick_world,
-                 place_world=o.place_world, positions_before=o.positions_before,
-                 positions_after=o.positions_after)
-        for o in result.steps if o.index in keep and o.frame is not None)
-    if not result.ok or not steps:
+    """Every step of the oracle's rollout of `plan` as a demonstration, with the final
+    frame; None when the rollout did not finish (diverged)."""
+    if not result.ok:
         return None
+    if len(result.steps) != len(plan.steps) or result.final_frame is None:
+        raise RuntimeError(f"{plan.task}/{plan.seed}: the rollout kept {len(result.steps)} "
+                           f"of {len(plan.steps)} steps and no final frame; demonstrations "
+                           "need RolloutSpec.oracle's keep_frames")
+    steps = []
+    for step, o in zip(plan.steps, result.steps, strict=True):
+        if o.frame is None or o.pick_px is None or o.index != step.index:
+            raise RuntimeError(f"{plan.task}/{plan.seed} step {step.index}: the oracle's "
+                               "step has no frame or action")
+        steps.append(DemoStep.one_arm(
+            ORACLE_ARM, o.pick_px, o.place_px, o.pick_world, o.place_world,
+            instruction=o.instruction, subtask=step.subtask, index=step.index,
+            training=step.method_acts, rgb=o.frame.rgb, depth=o.frame.depth,
+            mask=o.frame.mask, positions_before=o.positions_before,
+            positions_after=o.positions_after))
+    final = result.final_frame
     return DemoEpisode(task=plan.task, subtask=plan.subtask, split=plan.split, seed=plan.seed,
-                       cloth=asdict(plan.cloth), camera=camera.to_dict(), steps=steps)
+                       cloth=asdict(plan.cloth), camera=camera.to_dict(), steps=tuple(steps),
+                       final_rgb=final.rgb, final_depth=final.depth, final_mask=final.mask)
 
 
 def generate_demos(config: DemoConfig) -> Path:
@@ -106,7 +126,7 @@ def _write_demos(config: DemoConfig, parameters: dict, path: Path) -> None:
     specs = [RolloutSpec.oracle(p, config.sim_preset, config.camera,
                                 str(config.cache_dir / "states")) for p in plans]
     pending: dict[int, RolloutResult] = {}
-    next_index, skipped, untaught = 0, [], 0
+    next_index, skipped = 0, []
     bar = tqdm(total=len(plans), desc=f"demos ({config.task})", unit="ep",
                disable=not config.progress)
     with DatasetWriter(path, parameters, software_versions()) as writer:
@@ -117,18 +137,12 @@ def _write_demos(config: DemoConfig, parameters: dict, path: Path) -> None:
             while next_index in pending:
                 plan, result = plans[next_index], pending.pop(next_index)
                 episode = _episode(plan, result, config.camera)
-                if not result.ok:
+                if episode is None:
                     skipped.append(f"{plan.task}/{plan.seed}")
-                elif episode is None:
-                    untaught += 1
                 else:
                     writer.add_episode(episode)
                 next_index += 1
     bar.close()
-    if untaught:
-        print(f"note: {untaught} of {len(plans)} demonstrations drew a held-out sub-task "
-              "whose steps are all flagged, so they teach nothing; they count toward "
-              "--episodes, as in Deng et al.'s dataset", file=sys.stderr)
     if skipped:
         print(f"warning: {len(skipped)} demo episodes diverged and were left out "
               f"({', '.join(skipped)})", file=sys.stderr)
