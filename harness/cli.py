@@ -58,11 +58,24 @@ def _eval_args(parser: argparse.ArgumentParser) -> None:
                              "episode_success_rate")
     parser.add_argument("--out", type=Path, default=None,
                         help="result directory (default: runs/<method>-<task>-<preset>)")
-    parser.add_argument("--method-config", type=_json_object, default={},
-                        help='method options as JSON, e.g. \'{"pick_offset_m": 0.03}\'')
+    _method_options(parser)
     parser.add_argument("--fail-fast", action="store_true",
                         help="stop at the first exception the method raises, with its "
                              "traceback (default: record it as a method error and go on)")
+
+
+def _method_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--method-preset", default=None,
+                        help="the method's named config: tiny (tests), small (CPU), paper "
+                             "(the published hyper-parameters; a GPU)")
+    parser.add_argument("--method-config", type=_json_object, default={},
+                        help='method options as JSON over the preset, e.g. '
+                             '\'{"pick_offset_m": 0.03}\'')
+
+
+def _device(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--device", default="auto", choices=("auto", "cpu", "cuda"),
+                        help="where learners train (auto: cuda when available)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -85,6 +98,8 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--episodes", type=int, default=DEFAULT_DEMOS,
                        help="demonstrations per task when --task builds them")
     train.add_argument("--out", type=Path, required=True, help="checkpoint directory")
+    _method_options(train)
+    _device(train)
 
     ev = sub.add_parser("eval", help="evaluate a method on a task's splits")
     _common(ev)
@@ -104,6 +119,7 @@ def build_parser() -> argparse.ArgumentParser:
     _eval_args(run)
     run.add_argument("--demos", type=int, default=DEFAULT_DEMOS,
                      help="training demonstrations per task (cached; learners train on them)")
+    _device(run)
     return parser
 
 
@@ -130,13 +146,22 @@ def cmd_list() -> None:
         print(f"  {name:{width}s} {get_method(name).description}")
 
 
-def _eval_config(args: argparse.Namespace, task: str, out: Path, checkpoint: str | None):
+def _method_config(args: argparse.Namespace) -> dict:
+    """The resolved config of --method-preset and --method-config (harness.methods.config)."""
+    from harness.methods.config import resolve_config
+    from harness.methods.registry import get_method
+
+    return resolve_config(get_method(args.method), args.method_preset, args.method_config)
+
+
+def _eval_config(args: argparse.Namespace, task: str, out: Path, checkpoint: str | None,
+                 method_config: dict):
     from harness.evaluation import EvalConfig
 
     return EvalConfig(method=args.method, task=task, out=out,
                       splits=args.split, episodes=args.episodes, seed=args.seed,
                       sim_preset=args.preset, checkpoint=checkpoint, workers=args.workers,
-                      method_config=args.method_config, fail_fast=args.fail_fast,
+                      method_config=method_config, fail_fast=args.fail_fast,
                       cache_dir=args.cache, progress=not args.no_progress)
 
 
@@ -151,15 +176,26 @@ def _task_outs(args: argparse.Namespace) -> list[tuple[str, Path]]:
     return [(tasks[0], base)]
 
 
-def cmd_eval(args: argparse.Namespace, checkpoint: str | None) -> list[tuple[dict, Path]]:
-    """Evaluate on one task or on every task (`--task all`): one printed row per task."""
+def cmd_eval(args: argparse.Namespace, checkpoint: str | None,
+             method_config: dict | None = None) -> list[tuple[dict, Path]]:
+    """Evaluate on one task or on every task (`--task all`): one printed row per task.
+
+    A checkpoint carries its own config; without one the method is built from
+    `method_config` (default: --method-preset and --method-config resolved).
+    """
     from harness.evaluation import evaluate
     from harness.tables import summary_row, validate_rate
 
     validate_rate(args.rate)
+    if method_config is None:
+        if checkpoint is not None and (args.method_preset or args.method_config):
+            raise ValueError(f"--method-preset and --method-config configure a method to "
+                             f"build or train; the checkpoint {checkpoint} carries its own "
+                             "config (training.json), so drop them")
+        method_config = {} if checkpoint is not None else _method_config(args)
     summaries = []
     for task, out in _task_outs(args):
-        summary = evaluate(_eval_config(args, task, out, checkpoint))
+        summary = evaluate(_eval_config(args, task, out, checkpoint, method_config))
         for split, stats in summary["splits"].items():
             if stats["diverged_episodes"] or stats["reference_diverged_episodes"]:
                 print(f"warning: {task} {split}: {stats['diverged_episodes']} episodes "
@@ -201,10 +237,12 @@ def cmd_demos(args: argparse.Namespace) -> Path:
 def cmd_train(args: argparse.Namespace) -> Path:
     """Train on `--dataset`, or on the (cached) demonstrations of `--task` (one or all)."""
     from harness.data import DemoDataset
+    from harness.methods.base import train_policy
     from harness.methods.registry import get_method
     from harness.records import write_json_atomic
 
     method = get_method(args.method)
+    config = _method_config(args)  # a bad key is refused before any demonstration is made
     dataset = args.dataset
     if dataset is None:
         if args.task is None:
@@ -212,10 +250,12 @@ def cmd_train(args: argparse.Namespace) -> Path:
                              "(a task, or all) to build or reuse its demonstrations")
         dataset = cmd_demos(argparse.Namespace(**{**vars(args), "out": None}))
     data = DemoDataset(dataset)
-    policy = method.train(data, {}, args.seed)
-    policy.save(args.out)
-    write_json_atomic(Path(args.out) / "training.json", {
-        "method": args.method, "seed": args.seed, "dataset": str(dataset),
+    out = Path(args.out)
+    policy = train_policy(method, data, config, out, args.seed, args.device)
+    policy.save(out)
+    write_json_atomic(out / "training.json", {
+        "method": args.method, "seed": args.seed, "method_preset": args.method_preset,
+        "config": config, "device": args.device, "dataset": str(dataset),
         "dataset_parameters": data.parameters})
     print(f"checkpoint: {args.out}")
     return args.out
@@ -252,16 +292,17 @@ def cmd_run(args: argparse.Namespace) -> list[tuple[dict, Path]]:
     from harness.paths import writable_directory
 
     method = get_method(args.method)
+    _method_config(args)  # a bad preset or key is refused before any work
     out = writable_directory(_default_out(args), "--out")
     with exclusive_lock(out / LOCK, str(out)):  # the checkpoint is written there too
         demo_args = argparse.Namespace(**{**vars(args), "episodes": args.demos, "out": None})
         dataset = cmd_demos(demo_args)
-        checkpoint = None
-        if method.needs_training:
-            train_args = argparse.Namespace(**{**vars(args), "dataset": dataset,
-                                               "out": out / "checkpoint"})
-            checkpoint = str(cmd_train(train_args))
-        return cmd_eval(args, checkpoint)
+        if not method.needs_training:
+            return cmd_eval(args, None)
+        train_args = argparse.Namespace(**{**vars(args), "dataset": dataset,
+                                           "out": out / "checkpoint"})
+        checkpoint = str(cmd_train(train_args))
+        return cmd_eval(args, checkpoint, method_config={})
 
 
 def _stdout_closed() -> int:

@@ -6,6 +6,7 @@ an episode. The protocol code only ever sees these two, found by name in the reg
 
 from __future__ import annotations
 
+import inspect
 import json
 from abc import ABC, abstractmethod
 from pathlib import Path
@@ -75,13 +76,24 @@ class Method(ABC):
     privileged: ClassVar[bool] = False
     batched: ClassVar[bool] = False
     context_frames: ClassVar[int] = 3
+    # typed options (harness.methods.config): a dataclass, named instances of it, and the
+    # preset used when none is asked for (None: the dataclass's defaults)
+    config_class: ClassVar[type | None] = None
+    presets: ClassVar[dict[str, Any]] = {}
+    default_preset: ClassVar[str | None] = None
 
     @abstractmethod
     def build(self, config: dict[str, Any], seed: int) -> Policy:
         """An untrained (or scripted) policy."""
 
-    def train(self, dataset: Any, config: dict[str, Any], seed: int) -> Policy:
-        """Train on a demonstration dataset; scripted methods just build."""
+    def train(self, dataset: Any, config: dict[str, Any], out_dir: Path, seed: int,
+              device: str = "cpu") -> Policy:
+        """Train on a demonstration dataset; scripted methods just build.
+
+        `out_dir` receives the checkpoints and logs (the harness saves the returned policy
+        there too); `device` is "cpu", "cuda" or "auto". Plugins written before this
+        signature, `train(dataset, config, seed)`, are still called that way.
+        """
         return self.build(config, seed)
 
     def load(self, directory: str | Path, seed: int = 0) -> Policy:
@@ -89,3 +101,16 @@ class Method(ABC):
         path = Path(directory) / "policy.json"
         config = json.loads(path.read_text()).get("config", {}) if path.exists() else {}
         return self.build(config, seed)
+
+
+def train_policy(method: Method, dataset: Any, config: dict[str, Any], out_dir: Path,
+                 seed: int, device: str) -> Policy:
+    """`method.train` with the current signature, or the one plugins were written for.
+
+    Plugins from before `out_dir` and `device` define `train(dataset, config, seed)`;
+    they keep working, and the harness saves their policy as before.
+    """
+    parameters = inspect.signature(method.train).parameters
+    if "out_dir" in parameters:
+        return method.train(dataset, config, out_dir=out_dir, seed=seed, device=device)
+    return method.train(dataset, config, seed)

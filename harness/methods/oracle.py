@@ -7,6 +7,7 @@ harness fills only for privileged methods (and for oracle-performed steps).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -52,10 +53,16 @@ class OraclePolicy(Policy):
         return {"policy": "oracle", "config": {"pick_offset_m": self.pick_offset_m}}
 
 
+@dataclass(frozen=True)
+class OracleConfig:
+    pick_offset_m: float = 0.0  # > 0: pick (and place) displaced in a seeded direction
+
+
 @register_method("oracle")
 class Oracle(Method):
     description = "scripted expert (privileged keypoints); config pick_offset_m displaces it"
     privileged = True
+    config_class = OracleConfig
 
     def build(self, config: dict[str, Any], seed: int) -> Policy:
         check_config_keys("oracle", config, ("pick_offset_m",))

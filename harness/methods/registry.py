@@ -14,6 +14,7 @@ from collections.abc import Callable
 from importlib.metadata import entry_points
 
 from harness.methods.base import Method
+from harness.methods.config import check_config_declaration
 
 ENTRY_POINT_GROUP = "harness.methods"
 
@@ -28,6 +29,7 @@ def register_method(name: str) -> Callable[[type[Method]], type[Method]]:
         if name in _BUILTIN and _BUILTIN[name] is not cls:
             raise ValueError(f"method {name!r} is registered twice")
         cls.name = name
+        check_config_declaration(cls)
         _BUILTIN[name] = cls
         return cls
 
@@ -65,4 +67,5 @@ def get_method(name: str) -> Method:
     if not (isinstance(cls, type) and issubclass(cls, Method)):
         raise TypeError(f"plugin {name!r} ({plugin.value}) is not a harness Method subclass")
     cls.name = name
+    check_config_declaration(cls)
     return cls()

@@ -162,8 +162,11 @@ def test_unusable_out_and_cache_are_one_line_errors(tmp_path, shared_cache, caps
      "method 'random' refused its config {\"bogus\": 1}: ValueError: unknown random config "
      "['bogus']; valid keys: (none)"),
     (["eval", "--method", "oracle", "--method-config", '{"bogus": 1}'],
-     "method 'oracle' refused its config {\"bogus\": 1}: ValueError: unknown oracle config "
-     "['bogus']; valid keys: pick_offset_m"),
+     "unknown oracle config key 'bogus'; valid keys: pick_offset_m"),
+    (["eval", "--method", "oracle", "--method-preset", "huge"],
+     "unknown preset 'huge' for method 'oracle'; valid presets: (none)"),
+    (["eval", "--method", "random", "--method-preset", "tiny"],
+     "method 'random' has no presets (it takes --method-config only); drop --method-preset"),
 ])
 def test_bad_counts_and_configs_are_refused_in_one_line(argv, message, tmp_path, capsys):
     """Case 9: 0 episodes used to print `0 steps` with rc 0, 0 workers one per CPU."""
