@@ -34,7 +34,7 @@ from typing import Any
 import torch
 from safetensors.torch import load_model, save_model
 
-from harness.data.jsonvalues import canonical_json, jsonable
+from harness.jsonvalues import canonical_json, jsonable
 
 __all__ = [
     "CONFIG_FILE",

@@ -53,7 +53,7 @@ from baselines.common.checkpoint import (
     read_checkpoint,
     save_checkpoint,
 )
-from harness.data.jsonvalues import differing_keys, jsonable
+from harness.jsonvalues import differing_keys, jsonable
 
 __all__ = ["LOG_COLUMNS", "TrainResult", "TrainerConfig", "TrainingError", "seed_everything",
            "to_device", "train"]
