@@ -41,6 +41,32 @@ def test_demo_dataset_is_deterministic_and_readable(tmp_path, shared_cache):
         u, v = np.floor(step.pick_px).astype(int)
         assert step.mask[max(v - 2, 0):v + 3, max(u - 2, 0):u + 3].any()
         assert not np.allclose(step.positions_before, step.positions_after)
+        assert step.arms == ("right",)  # the oracle acts with Action.single's arm
+
+
+def test_every_step_is_stored_and_untaught_episodes_count(tmp_path, shared_cache, capsys):
+    """Format 3: the held-out (oracle-performed) steps and the final frame are kept, and
+    a demonstration with no training step (triangle seed 1) is stored, with no note."""
+    path = generate_demos(DemoConfig(task="triangle", episodes=2, sim_preset="tiny",
+                                     cache_dir=shared_cache, out=tmp_path / "d",
+                                     progress=False))
+    assert "note" not in capsys.readouterr().err
+    data = DemoDataset(path)
+    plans = [get_task("triangle").plan("train", s) for s in (0, 1)]
+    assert len(data) == 2 and data.untaught_episodes == 1
+    assert data.episode_steps == tuple(len(p.steps) for p in plans)
+    assert data.training_steps == tuple(
+        (e, s.index) for e, p in enumerate(plans) for s in p.steps if s.method_acts)
+    for episode, plan in zip(data.episodes(), plans, strict=True):
+        assert episode.seed == plan.seed
+        assert [s.index for s in episode.steps] == [s.index for s in plan.steps]
+        assert [s.training for s in episode.steps] == [s.method_acts for s in plan.steps]
+        assert episode.instructions == [s.instruction for s in plan.steps]
+        np.testing.assert_array_equal(episode.steps[0].positions_after,
+                                      episode.steps[1].positions_before)
+        assert episode.final_mask.any() and not np.array_equal(
+            episode.final_depth, episode.steps[-1].depth)
+    assert list(data.steps()) != [] and len(list(data.steps(include_non_training=True))) == 4
 
 
 def test_cached_dataset_with_other_parameters_is_refused(tmp_path, shared_cache):
