@@ -10,6 +10,7 @@ per task and style:
 - drag: mean horizontal displacement, during the step, of the vertices on the far side of
   the fold line (the perpendicular bisector of pick and place), which should stay put;
 - s/action: wall seconds per pick-and-place;
+- slipped: oracle steps whose grasp slipped (should be 0: slipping is for wild drags);
 - sens 5 / sens 10: mean vertex error (over steps) between the oracle and an oracle whose
   pick (and place) is displaced 5 / 10 mm in a seeded random direction: the lower, the less
   chaotic the metric is under a near-perfect action.
@@ -50,6 +51,7 @@ class EpisodeOutcome:
     kinds: list[str]  # "hem", "leg" or "other", per step
     seconds: list[float]
     diverged: str | None = None
+    slipped: int = 0  # steps whose grasp slipped (SimConfig.slip_stretch)
 
 
 def _kind(task: str, primitive: str) -> str:
@@ -91,8 +93,9 @@ def _oracle_episode(job: Job) -> EpisodeOutcome:
                                      speed=config.gripper_speed * step.speed_scale)
             t0 = time.perf_counter()
             try:
-                sim.pick_and_place([GripperMove(tuple(pick), tuple(place))], params)
+                report = sim.pick_and_place([GripperMove(tuple(pick), tuple(place))], params)
                 after = sim.positions()
+                out.slipped += report.slipped
             except SimulationDiverged as err:
                 out.diverged = str(err)
                 return out
@@ -147,15 +150,16 @@ def main() -> None:
     print(f"preset {args.preset}, {base.vertices_per_side} vertices on the long side, "
           f"si seeds {args.seeds}, overrides {args.set or 'none'}; distances in cm\n")
     print("| task | style | steps | target | hem/leg target | drag | s/action "
-          "| sens 5 mm | sens 10 mm | failed |")
-    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|")
+          "| sens 5 mm | sens 10 mm | slipped | failed |")
+    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for task in args.tasks:
         for style in args.styles:
-            target, special, drag, secs, diverged = [], [], [], [], 0
+            target, special, drag, secs, diverged, slipped = [], [], [], [], 0, 0
             sens: dict[float, list[float]] = {off: [] for off in OFFSETS_M[1:]}
             for seed in args.seeds:
                 ref = results[(task, style, seed, 0.0)]
                 diverged += ref.diverged is not None
+                slipped += ref.slipped
                 target += ref.target
                 special += [t for t, k in zip(ref.target, ref.kinds, strict=True) if k != "other"]
                 drag += ref.drag
@@ -170,7 +174,7 @@ def main() -> None:
             steps = len(target)
             print(f"| {task} | {style} | {steps} | {_fmt(target)} | {_fmt(special)} | "
                   f"{_fmt(drag)} | {np.mean(secs) if secs else float('nan'):.2f} | "
-                  f"{_fmt(sens[0.005])} | {_fmt(sens[0.01])} | {diverged} |")
+                  f"{_fmt(sens[0.005])} | {_fmt(sens[0.01])} | {slipped} | {diverged} |")
 
 
 if __name__ == "__main__":

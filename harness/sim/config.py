@@ -60,6 +60,12 @@ class SimConfig:
     # long fold (triangle: 0.42 m under 0.1 m of lift) drags the cloth instead of folding it
     min_arc_height_ratio: float = 0.5
     turn_grasp: bool = True  # turn the grasped patch over along the arc (see trajectory.py)
+    # The grasp slips (the gripper lets go where it is) once an edge is stretched this much
+    # during the move. A single held vertex dragging a heap pinned by friction stretched
+    # springs steadily past the divergence limit (`random` policy, Corner); Deng's picker
+    # likewise refuses moves that would over-stretch the cloth (its `spring_coef`). Oracle
+    # folds stay far below it, so they are unaffected.
+    slip_stretch: float = 3.0
     place_clearance: float = 0.01  # metres above the surface under the place point at release
     release_hold_seconds: float = 0.0  # hold still at the place point before release
     # adaptive settling: stop when the max vertex speed stays below threshold for a window

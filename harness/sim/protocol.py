@@ -41,6 +41,7 @@ class PickPlaceReport:
     move_steps: int
     settle_steps: int
     settled: bool  # False when settling stopped at its cap before the cloth was still
+    slipped: bool = False  # the cloth slipped out of the hand before the place point
 
     @property
     def empty_grasp(self) -> bool:

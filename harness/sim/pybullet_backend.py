@@ -145,13 +145,20 @@ class PyBulletClothSim:
                 "workspace", f"{int(out.sum())} vertices outside the workspace, e.g. vertex "
                 f"{i} at {np.round(x[i], 3).tolist()}")
         if len(self._edges):
-            lengths = np.linalg.norm(x[self._edges[:, 0]] - x[self._edges[:, 1]], axis=1)
-            ratio = lengths / np.maximum(self._rest_lengths, 1e-9)
+            ratio = self._stretch(x)
             j = int(np.argmax(ratio))
             if ratio[j] > cfg.max_edge_stretch:
                 raise SimulationDiverged(
                     "stretch", f"edge {self._edges[j].tolist()} stretched {ratio[j]:.1f}x its "
                     f"rest length (limit {cfg.max_edge_stretch})")
+
+    def _stretch(self, x: np.ndarray) -> np.ndarray:
+        """Each edge's length over its rest length."""
+        lengths = np.linalg.norm(x[self._edges[:, 0]] - x[self._edges[:, 1]], axis=1)
+        return lengths / np.maximum(self._rest_lengths, 1e-9)
+
+    def _max_stretch(self, x: np.ndarray) -> float:
+        return float(self._stretch(x).max()) if len(self._edges) else 1.0
 
     def positions(self) -> np.ndarray:
         x = self._raw_positions()
@@ -301,6 +308,8 @@ class PyBulletClothSim:
         length = max(path.length for path in paths)
         n_steps = max(1, int(np.ceil(length / speed / cfg.timestep)))
         anchors = []
+        every = max(1, cfg.divergence_check_steps)
+        slipped: int | None = None
         try:
             for slot, i in enumerate(active):
                 body = self._grippers[slot]
@@ -315,16 +324,22 @@ class PyBulletClothSim:
                     self._call(p.resetBasePositionAndOrientation, self._grippers[slot],
                                path.at(s / n_steps).tolist(), quat)
                 self._step()
-            for _ in range(round(cfg.release_hold_seconds / cfg.timestep)):
-                self._step()
+                if s % every == 0 and self._max_stretch(self._raw_positions()) > cfg.slip_stretch:
+                    slipped = s  # the cloth slips out of the hand: release here
+                    break
+            else:
+                for _ in range(round(cfg.release_hold_seconds / cfg.timestep)):
+                    self._step()
         finally:
             for a in anchors:
                 self._call(p.removeConstraint, a)
             for body in self._grippers:
                 self._call(p.resetBasePositionAndOrientation, body, list(_PARK), [0, 0, 0, 1])
         settle_steps, settled = self._settle(cfg.settle_max_seconds)
-        return PickPlaceReport(grasped_vertices=tuple(grasps), move_steps=n_steps,
-                               settle_steps=settle_steps, settled=settled)
+        return PickPlaceReport(grasped_vertices=tuple(grasps),
+                               move_steps=n_steps if slipped is None else slipped,
+                               settle_steps=settle_steps, settled=settled,
+                               slipped=slipped is not None)
 
     # -------------------------------------------------------------- rendering
     def render(self, camera: Camera) -> RenderedFrame:
