@@ -1,0 +1,221 @@
+"""Demonstrations as a torch `Dataset`: one sample per training step, evaluation's inputs.
+
+Every sample is built through `harness.demo_observations.demo_observation`, the function
+that gives the exact `Observation` evaluation gives at that step (DESIGN.md, "Learned
+methods"), so context and subgoal windows hold what a policy will see: the previous
+keyframes, oracle steps included, and the depth after each step.
+
+* Multi-task mixing: the samples are the union of the training steps of every dataset
+  given (a `--task all` dataset already holds all five tasks; a list of datasets works
+  too); a sampler or `shuffle=True` mixes them.
+* Windows: `context_frames` slots, padded at the oldest end, so the most recent keyframe is
+  always the last slot; `context_valid` marks the filled ones (an attention mask). With
+  `with_subgoals`, `subgoal` is the depth after this step and `subgoals` the whole
+  episode's, padded to the longest episode with `subgoals_valid`.
+* Augmentation (`augment=True`): one rotation (up to +-5 degrees) and shift (up to +-5 px)
+  per sample, drawn from (seed, epoch, index), applied to the frame, the context and
+  subgoal frames and the pick/place labels together (baselines/common/augment.py). A draw
+  that would move an acting arm's label off the image is redrawn (8 tries, then none).
+* Validation: whole episodes, chosen from `seed` alone (`split="val"`, `val_fraction`), so
+  no step of a validation episode is trained on and the split is the same in every run.
+
+Sample (a dict; H, W the image size, C = context_frames, G = the longest episode):
+    rgb (3,H,W) uint8, depth (H,W) float32, mask (H,W) bool          the current frame
+    context_rgb (C,3,H,W) uint8, context_depth (C,H,W) float32, context_mask (C,H,W)
+        bool, context_valid (C,) bool, context_instructions (list of C str, "" if empty)
+    subgoal (H,W), subgoals (G,H,W) float32, subgoals_valid (G,) bool  (with_subgoals)
+    pick_px, place_px (2,2) float32 per arm ("left", "right"), arm_active (2,) bool:
+        labels in the (u, v) pixel convention of baselines/common/heatmaps.py; an idle
+        arm's row is zeros
+    instruction, task (str), dataset, episode, step (int)
+
+The protocol modules stay unimported until the first sample is built: today
+`harness.types` (which `harness.demo_observations` needs) imports `harness.sim` and
+`tasks` (tests/baselines/common/test_imports.py keeps this module's import clean).
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from baselines.common.augment import draw_transform, transform_images, transform_points
+from harness.data import DemoDataset, DemoEpisode
+
+if TYPE_CHECKING:
+    from harness.types import Observation
+
+__all__ = ["SPLITS", "DemoTorchDataset", "validation_episodes"]
+
+SPLITS = ("train", "val")
+_REDRAWS = 8
+_CACHED_EPISODES = 8  # decoded episodes kept per dataset object (and per loader worker)
+
+Transform = tuple[float, tuple[float, float]]  # (angle_deg, (du, dv))
+
+
+def validation_episodes(episode_keys: Sequence[tuple[int, int]], val_fraction: float,
+                        seed: int) -> frozenset[tuple[int, int]]:
+    """The (dataset, episode) keys held out for validation: `round(val_fraction * n)` of
+    the n keys (at least one when the fraction is positive and n >= 2), drawn from
+    `seed` only."""
+    if not 0.0 <= val_fraction < 1.0:
+        raise ValueError(f"val_fraction must be in [0, 1), got {val_fraction}")
+    keys = sorted(episode_keys)
+    count = round(val_fraction * len(keys))
+    if val_fraction > 0 and len(keys) >= 2:
+        count = min(max(count, 1), len(keys) - 1)
+    order = np.random.default_rng(seed).permutation(len(keys))
+    return frozenset(keys[i] for i in order[:count])
+
+
+class DemoTorchDataset(Dataset):
+    """The training steps of one or more `DemoDataset`s as tensors (module docstring)."""
+
+    def __init__(self, datasets: DemoDataset | Sequence[DemoDataset], context_frames: int,
+                 with_subgoals: bool = False, augment: bool = False, seed: int = 0,
+                 split: str = "train", val_fraction: float = 0.1, *,
+                 max_rotation_deg: float = 5.0, max_shift_px: float = 5.0) -> None:
+        self.datasets = [datasets] if isinstance(datasets, DemoDataset) else list(datasets)
+        if not self.datasets:
+            raise ValueError("DemoTorchDataset needs at least one DemoDataset")
+        if split not in SPLITS:
+            raise ValueError(f"unknown split {split!r}; valid splits: {', '.join(SPLITS)}")
+        if context_frames < 0:
+            raise ValueError(f"context_frames must be >= 0, got {context_frames}")
+        self.context_frames = context_frames
+        self.with_subgoals = with_subgoals
+        self.augment = augment
+        self.seed = seed
+        self.split = split
+        self.max_rotation_deg = max_rotation_deg
+        self.max_shift_px = max_shift_px
+        self.epoch = 0
+        taught = sorted({(d, e) for d, ds in enumerate(self.datasets)
+                         for e, _ in ds.training_steps})
+        held_out = validation_episodes(taught, val_fraction, seed)
+        self.samples: list[tuple[int, int, int]] = [
+            (d, e, s) for d, ds in enumerate(self.datasets) for e, s in ds.training_steps
+            if ((d, e) in held_out) == (split == "val")]
+        self.max_steps = max(max(ds.episode_steps, default=0) for ds in self.datasets)
+        self._episodes: OrderedDict[tuple[int, int], DemoEpisode] = OrderedDict()
+
+    def __len__(self) -> int:
+        return len(self.samples)
+
+    def set_epoch(self, epoch: int) -> None:
+        """Augmentation draws depend on the epoch: call before each epoch's iteration
+        (loader workers copy the dataset when an iterator starts)."""
+        self.epoch = int(epoch)
+
+    @property
+    def episodes(self) -> list[tuple[int, int]]:
+        """The (dataset, episode) keys of this split."""
+        return sorted({(d, e) for d, e, _ in self.samples})
+
+    def episode(self, dataset: int, index: int) -> DemoEpisode:
+        """A decoded episode, from a small cache (samples of one episode share it)."""
+        key = (dataset, index)
+        if key in self._episodes:
+            self._episodes.move_to_end(key)
+        else:
+            self._episodes[key] = self.datasets[dataset].episode(index)
+            if len(self._episodes) > _CACHED_EPISODES:
+                self._episodes.popitem(last=False)
+        return self._episodes[key]
+
+    def observation(self, index: int) -> Observation:
+        """The observation evaluation gives at sample `index`'s step."""
+        from harness.demo_observations import demo_observation  # see the module docstring
+
+        d, e, s = self.samples[index]
+        return demo_observation(self.episode(d, e), s, self.context_frames)
+
+    def transform(self, index: int) -> Transform | None:
+        """The augmentation of sample `index` this epoch (None without augmentation, or
+        when every draw would move an acting arm's label off the image)."""
+        if not self.augment:
+            return None
+        d, e, s = self.samples[index]
+        step = self.episode(d, e).steps[s]
+        h, w = step.image_shape
+        labels = np.concatenate([step.arm_pick_px[step.arm_active],
+                                 step.arm_place_px[step.arm_active]])
+        rng = np.random.default_rng([self.seed, self.epoch, index])
+        for _ in range(_REDRAWS):
+            angle, shift = draw_transform(rng, self.max_rotation_deg, self.max_shift_px)
+            moved = transform_points(labels, angle, shift, h, w)
+            if np.all((moved >= 0) & (moved < [w, h])):
+                return angle, shift
+        return None
+
+    def __getitem__(self, index: int) -> dict[str, Any]:
+        if not -len(self) <= index < len(self):
+            raise IndexError(f"sample {index} out of range for {len(self)} samples")
+        index %= len(self)
+        return self.sample(index, self.transform(index))
+
+    def sample(self, index: int, transform: Transform | None = None) -> dict[str, Any]:
+        """Sample `index` under `transform` ((angle_deg, (du, dv)) or None): the path
+        `__getitem__` takes with the epoch's draw, open to a known transform."""
+        d, e, s = self.samples[index]
+        episode = self.episode(d, e)
+        step = episode.steps[s]
+        obs = self.observation(index)
+        h, w = step.image_shape
+        slots = self.context_frames
+        pad = slots - len(obs.context)
+        blank_rgb, blank = np.zeros((h, w, 3), np.uint8), np.zeros((h, w), np.float32)
+        ctx_rgb = [blank_rgb] * pad + [k.rgb for k in obs.context]
+        ctx_depth = [blank] * pad + [k.depth for k in obs.context]
+        ctx_mask = [np.zeros((h, w), bool)] * pad + [k.mask for k in obs.context]
+        subgoals = list(obs.subgoals) if self.with_subgoals else []
+        images = [obs.rgb, obs.depth, obs.mask, *ctx_rgb, *ctx_depth, *ctx_mask, *subgoals]
+        pick, place = step.arm_pick_px.copy(), step.arm_place_px.copy()
+        if transform is not None:
+            angle, shift = transform
+            images = list(transform_images(images, angle, shift))
+            active = step.arm_active
+            pick[active] = transform_points(pick[active], angle, shift, h, w)
+            place[active] = transform_points(place[active], angle, shift, h, w)
+        else:  # copies: a caller may write into the tensors, never into the cached episode
+            images = [np.array(x) for x in images]
+        rgb, depth, mask = images[:3]
+        ctx = images[3:3 + 3 * slots]
+        goals = images[3 + 3 * slots:]
+        out: dict[str, Any] = {
+            "rgb": _chw(rgb), "depth": torch.from_numpy(depth), "mask": torch.from_numpy(mask),
+            "context_rgb": _stack([_chw(x) for x in ctx[:slots]], (0, 3, h, w), torch.uint8),
+            "context_depth": _stack([torch.from_numpy(x) for x in ctx[slots:2 * slots]],
+                                    (0, h, w), torch.float32),
+            "context_mask": _stack([torch.from_numpy(x) for x in ctx[2 * slots:]],
+                                   (0, h, w), torch.bool),
+            "context_valid": torch.arange(slots) >= pad,
+            "context_instructions": [""] * pad + [k.instruction for k in obs.context],
+            "pick_px": torch.from_numpy(pick), "place_px": torch.from_numpy(place),
+            "arm_active": torch.from_numpy(step.arm_active.copy()),
+            "instruction": obs.instruction, "task": obs.task,
+            "dataset": d, "episode": e, "step": s,
+        }
+        if self.with_subgoals:
+            stacked = np.zeros((self.max_steps, h, w), np.float32)
+            stacked[:len(goals)] = np.stack(goals)
+            out["subgoal"] = torch.from_numpy(np.array(goals[s]))
+            out["subgoals"] = torch.from_numpy(stacked)
+            out["subgoals_valid"] = torch.arange(self.max_steps) < len(goals)
+        return out
+
+
+def _chw(rgb: np.ndarray) -> torch.Tensor:
+    return torch.from_numpy(np.ascontiguousarray(rgb.transpose(2, 0, 1)))
+
+
+def _stack(tensors: list[torch.Tensor], empty: tuple[int, ...],
+           dtype: torch.dtype) -> torch.Tensor:
+    return torch.stack(tensors) if tensors else torch.zeros(empty, dtype=dtype)
+
