@@ -24,6 +24,7 @@ observation (tests/harness/test_episode_servers.py).
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
@@ -116,12 +117,14 @@ def _checked(action: object, camera) -> Reply:
 
 def run_episodes(specs: Sequence[RolloutSpec], workers: int = 1, *, method: str | None = None,
                  checkpoint: str | None = None, config: dict | None = None,
-                 seed: int = 0) -> Iterator[tuple[int, RolloutResult]]:
+                 seed: int = 0, gather_s: float = 0.05) -> Iterator[tuple[int, RolloutResult]]:
     """Yield `(index, result)` for every spec as episodes finish, at most `workers` at once.
 
     All specs run the same method (`method`, default the specs' own), made from
-    `checkpoint` or `config` as `harness eval` gives them. A server that dies without a
-    result raises `IsolatedProcessDied`; the other servers are then stopped.
+    `checkpoint` or `config` as `harness eval` gives them. Once one episode waits for an
+    action, the others get up to `gather_s` seconds to join its batch (a larger batch is
+    cheaper per observation on a GPU; the results are the same either way). A server that
+    dies without a result raises `IsolatedProcessDied`; the other servers are then stopped.
     """
     if not specs:
         return
@@ -165,7 +168,8 @@ def run_episodes(specs: Sequence[RolloutSpec], workers: int = 1, *, method: str 
             if not running:
                 continue
             ready = wait(list(running))
-            # collect everything already sent, so one call acts on every waiting episode
+            deadline = None
+            # collect what is sent, so one call acts on every waiting episode
             while ready:
                 for conn in ready:
                     server = running[conn]  # type: ignore[index]
@@ -183,7 +187,10 @@ def run_episodes(specs: Sequence[RolloutSpec], workers: int = 1, *, method: str 
                         server.process.join()  # type: ignore[attr-defined]
                         yield server.index, payload
                 idle = [c for c, s in running.items() if s.waiting is None]
-                ready = wait(idle, timeout=0) if idle else []
+                if deadline is None and len(idle) < len(running):
+                    deadline = time.monotonic() + gather_s
+                left = 0.0 if deadline is None else max(0.0, deadline - time.monotonic())
+                ready = wait(idle, timeout=left) if idle else []
             _answer([s for s in running.values() if s.waiting is not None], maker,
                     chosen.batched)
     finally:

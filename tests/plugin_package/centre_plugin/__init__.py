@@ -26,6 +26,34 @@ class CentreMethod(Method):
         return CentrePolicy()
 
 
+class BatchedCentrePolicy(CentrePolicy):
+    """CentrePolicy acting on every waiting episode in one call, plus a seeded jitter drawn
+    from (episode seed, step), so its actions cannot depend on the batching."""
+
+    def __init__(self) -> None:
+        self.batch_sizes: list[int] = []
+
+    def act(self, observation: Observation) -> Action:
+        good = super().act(observation)
+        rng = np.random.default_rng([observation.episode_seed, observation.step_index])
+        du, dv = rng.uniform(-2.0, 2.0, size=2)
+        return Action.single((good.right.pick[0] + du, good.right.pick[1] + dv),
+                             good.right.place)
+
+    def act_batch(self, observations: list[Observation]) -> list[Action]:
+        self.batch_sizes.append(len(observations))
+        return [self.act(o) for o in observations]
+
+
+class BatchedCentreMethod(Method):
+    description = "test plugin: CentrePolicy, loaded once, acting batched"
+    batched = True
+    context_frames = 0
+
+    def build(self, config: dict, seed: int) -> Policy:
+        return BatchedCentrePolicy()
+
+
 class MeanPlacePolicy(CentrePolicy):
     """Picks the mask centroid and places at a pixel learned from demonstrations."""
 
