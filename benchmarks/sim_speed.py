@@ -16,7 +16,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from harness.sim.camera import Camera
+from harness.camera import Camera
 from harness.sim.config import SimConfig, get_preset
 from harness.sim.garments import make_cloth_mesh
 from harness.sim.mesh import ClothMesh

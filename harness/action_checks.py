@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 from numbers import Real
 
-from harness.sim.camera import Camera
+from harness.camera import Camera
 from harness.types import Action
 
 # failure codes, as they appear in the `failure` field of a step record

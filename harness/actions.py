@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from harness.sim.camera import Camera
+from harness.camera import Camera
 from harness.sim.protocol import GripperMove
 from harness.types import ARMS, Action
 

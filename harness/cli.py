@@ -262,9 +262,9 @@ def cmd_train(args: argparse.Namespace) -> Path:
 
 
 def cmd_render(args: argparse.Namespace) -> Path:
+    from harness.camera import Camera
     from harness.episodes import RolloutSpec, rollout
     from harness.pictures import save_rollout_picture
-    from harness.sim.camera import Camera
     from harness.sim.isolation import run_isolated
     from tasks import get_task
 

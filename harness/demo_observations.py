@@ -23,9 +23,9 @@ from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
+from harness.camera import Camera
 from harness.data.episode import DemoEpisode
 from harness.observations import observation_at
-from harness.sim.camera import Camera
 from harness.types import Keyframe, Observation
 
 if TYPE_CHECKING:

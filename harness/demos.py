@@ -25,6 +25,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from harness.camera import Camera
 from harness.data import (
     DatasetWriter,
     DemoDataset,
@@ -36,7 +37,6 @@ from harness.data import (
 from harness.episodes import RolloutResult, RolloutSpec, rollout
 from harness.locks import exclusive_lock
 from harness.paths import writable_directory
-from harness.sim.camera import Camera
 from harness.sim.config import get_preset
 from harness.sim.isolation import isolated_map
 from tasks import expand_tasks, get_task

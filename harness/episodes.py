@@ -26,10 +26,11 @@ import numpy as np
 
 from harness.action_checks import Refusal, check_action
 from harness.actions import action_to_moves
+from harness.camera import Camera
 from harness.methods.base import Method, Policy
 from harness.methods.oracle import OraclePolicy
 from harness.methods.registry import get_method
-from harness.sim.camera import Camera
+from harness.observations import observation_at
 from harness.sim.config import get_preset
 from harness.sim.errors import SimulationDiverged
 from harness.sim.protocol import ClothSim, PickPlaceParams, RenderedFrame
@@ -113,24 +114,6 @@ def _make_policy(method: Method, spec: RolloutSpec) -> Policy:
     if spec.checkpoint is not None:
         return method.load(spec.checkpoint, seed=spec.plan.seed)
     return method.build(spec.method_config, seed=spec.plan.seed)
-
-
-def observation_at(frame: RenderedFrame, camera: Camera, step: StepPlan, plan: EpisodePlan,
-                   history: list[Keyframe], context_frames: int,
-                   subgoals: tuple[np.ndarray, ...], privileged: Privileged | None
-                   ) -> Observation:
-    """The observation of `step`: the frame it acts on, the last `context_frames` of the
-    keyframes before it (oracle steps included, oldest first) and the subgoal frames.
-
-    Evaluation and the demonstration datasets both build observations here, so a model
-    trains on exactly what it will be given.
-    """
-    context = tuple(history[-context_frames:]) if context_frames > 0 else ()
-    return Observation(
-        rgb=frame.rgb, depth=frame.depth, mask=frame.mask, camera=camera,
-        instruction=step.instruction, task=plan.task, step_index=step.index,
-        context=context, subgoals=subgoals, privileged=privileged, episode_seed=plan.seed,
-    )
 
 
 def _params(step: StepPlan, sim_speed: float) -> PickPlaceParams:

@@ -19,6 +19,7 @@ from tqdm import tqdm
 
 import harness
 from harness.atomic_files import atomic_write
+from harness.camera import Camera
 from harness.episode_servers import run_episodes
 from harness.episodes import RolloutResult, RolloutSpec, rollout
 from harness.jsonvalues import parameters_digest
@@ -41,7 +42,6 @@ from harness.references import (
     reference_spec,
     save_reference,
 )
-from harness.sim.camera import Camera
 from harness.sim.config import get_preset
 from harness.sim.isolation import isolated_map
 from tasks.plan import EpisodePlan

@@ -16,7 +16,7 @@ import numpy as np
 from harness.types import Keyframe, Observation, Privileged
 
 if TYPE_CHECKING:
-    from harness.sim.camera import Camera
+    from harness.camera import Camera
     from harness.sim.protocol import RenderedFrame
     from tasks.plan import EpisodePlan, StepPlan
 

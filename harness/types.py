@@ -7,11 +7,14 @@ camera and the depth image, once, for every method. An idle arm is `None`, expli
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from harness.sim.camera import Camera
-from tasks.plan import StepPlan
+from harness.camera import Camera
+
+if TYPE_CHECKING:  # a plan step reaches only the oracle; learners need not import tasks
+    from tasks.plan import StepPlan
 
 ARMS = ("left", "right")
 

@@ -29,9 +29,8 @@ Sample (a dict; H, W the image size, C = context_frames, G = the longest episode
         arm's row is zeros
     instruction, task (str), dataset, episode, step (int)
 
-The protocol modules stay unimported until the first sample is built: today
-`harness.types` (which `harness.demo_observations` needs) imports `harness.sim` and
-`tasks` (tests/baselines/common/test_imports.py keeps this module's import clean).
+It imports the builder and the public types only, never the simulator or the protocol
+(`harness.camera` holds the camera; tests/baselines/common/test_imports.py keeps it so).
 """
 
 from __future__ import annotations
@@ -46,6 +45,7 @@ from torch.utils.data import Dataset
 
 from baselines.common.augment import draw_transform, transform_images, transform_points
 from harness.data import DemoDataset, DemoEpisode
+from harness.demo_observations import demo_observation
 
 if TYPE_CHECKING:
     from harness.types import Observation
@@ -131,8 +131,6 @@ class DemoTorchDataset(Dataset):
 
     def observation(self, index: int) -> Observation:
         """The observation evaluation gives at sample `index`'s step."""
-        from harness.demo_observations import demo_observation  # see the module docstring
-
         d, e, s = self.samples[index]
         return demo_observation(self.episode(d, e), s, self.context_frames)
 

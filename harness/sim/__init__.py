@@ -9,7 +9,7 @@ Public API:
     InitialStateSpec, settled_initial_state, initial_cloth   cached settled starting cloths
 """
 
-from harness.sim.camera import Camera
+from harness.camera import Camera
 from harness.sim.config import PRESETS, SimConfig, get_preset
 from harness.sim.errors import EmptyGraspError, SimulationDiverged, SimulationError
 from harness.sim.initial_states import InitialStateSpec, initial_cloth, settled_initial_state

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from harness.sim.camera import Camera
+from harness.camera import Camera
 
 GROUND_RGBA = (0.55, 0.55, 0.55, 1.0)  # neutral grey, distinct from every cloth palette
 

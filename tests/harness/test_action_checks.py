@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from harness.action_checks import check_action
-from harness.sim.camera import Camera
+from harness.camera import Camera
 from harness.types import Action, PixelPickPlace
 
 CAMERA = Camera(width=224, height=224)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harness.sim.camera import Camera
+from harness.camera import Camera
 from harness.sim.garments import make_cloth_mesh
 from harness.sim.mesh import placed
 from tasks import SPLITS, get_task, list_tasks

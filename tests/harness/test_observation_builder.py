@@ -12,12 +12,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from harness.camera import Camera
 from harness.data import DemoDataset
 from harness.demo_observations import demo_observation, recorded_oracle_observations
 from harness.demos import DemoConfig, generate_demos
 from harness.episodes import RolloutSpec, rollout
 from harness.references import load_reference, reference_from_rollout, save_reference
-from harness.sim.camera import Camera
 from harness.sim.isolation import run_isolated
 from harness.types import Observation
 from tasks import expand_tasks, get_task
@@ -92,8 +92,6 @@ def test_builder_refuses_a_bad_step_or_window(shared_cache):
     assert [g.dtype for g in first.subgoals] == [np.float32] * 2
 
 
-@pytest.mark.xfail(strict=True, reason="until harness/episodes.py imports observation_at "
-                   "from harness/observations.py (the lead's change); then drop this mark")
 def test_evaluation_and_the_builder_share_one_function():
     import harness.episodes
     import harness.observations

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from harness.sim.camera import Camera
+from harness.camera import Camera
 from harness.sim.protocol import GripperMove, PickPlaceParams
 from harness.sim.pybullet_backend import PyBulletClothSim
 from harness.sim.reference_episodes import keypoint, square, tiny
