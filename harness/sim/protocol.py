@@ -11,7 +11,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from harness.sim.camera import Camera
+from harness.camera import Camera
 from harness.sim.mesh import ClothMesh
 
 

@@ -25,7 +25,7 @@ from pathlib import Path as FilePath
 
 import numpy as np
 
-from harness.sim.camera import Camera
+from harness.camera import Camera
 from harness.sim.config import SimConfig, get_preset
 from harness.sim.errors import EmptyGraspError, SimulationDiverged
 from harness.sim.mesh import ClothMesh
