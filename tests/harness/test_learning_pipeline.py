@@ -1,0 +1,93 @@
+"""The learning foundation end to end: a tiny torch heatmap method (a test plugin) trains
+on all five tasks through baselines.common, resumes a killed training, loads once, acts
+batched, and evaluates to the same bits with one or two workers (tiny preset)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from tasks import list_tasks
+
+pytest.importorskip("torch")
+
+
+def _harness(*args: str, env: dict) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "harness.cli", *args], capture_output=True,
+                          text=True, env=env)
+
+
+def _run(out, cache, env, workers: int) -> subprocess.CompletedProcess:
+    return _harness("run", "--method", "tiny_heatmap", "--task", "all", "--preset", "tiny",
+                    "--episodes", "1", "--demos", "1", "--split", "si", "--device", "cpu",
+                    "--out", str(out), "--cache", str(cache), "--no-progress",
+                    "--workers", str(workers), env=env)
+
+
+def test_run_all_trains_once_and_evaluates_the_same_with_any_workers(tmp_path, shared_cache,
+                                                                     plugin_env):
+    one = _run(tmp_path / "w1", shared_cache, plugin_env, 1)
+    assert one.returncode == 0, one.stderr
+    two = _run(tmp_path / "w2", shared_cache, plugin_env, 2)
+    assert two.returncode == 0, two.stderr
+    rows = [line for line in one.stdout.splitlines() if line.startswith("| tiny_heatmap |")]
+    assert [row.split("|")[2].strip() for row in rows] == list_tasks()
+    # one checkpoint for all five tasks, trained through the shared trainer
+    ckpt = tmp_path / "w1" / "checkpoint"
+    assert (ckpt / "checkpoints" / "last" / "model.safetensors").exists()
+    assert (ckpt / "log.csv").read_text().count("\n") >= 3
+    assert (ckpt / "policy" / "model.safetensors").read_bytes() == (
+        tmp_path / "w2" / "checkpoint" / "policy" / "model.safetensors").read_bytes()
+    for task in list_tasks():
+        a = json.loads((tmp_path / "w1" / task / "summary.json").read_text())
+        b = json.loads((tmp_path / "w2" / task / "summary.json").read_text())
+        assert a["splits"] == b["splits"], task
+        assert a["splits"]["si"]["steps"] > 0
+        assert _records(tmp_path / "w1" / task) == _records(tmp_path / "w2" / task)
+
+
+def _records(out) -> list[dict]:
+    """The records without their run digest (which hashes the checkpoint's path)."""
+    records = [json.loads(line) for line in (out / "records.jsonl").read_text().splitlines()]
+    return sorted(({k: v for k, v in r.items() if k != "run"} for r in records),
+                  key=lambda r: (r["split"], r["episode"]))
+
+
+def _train(out, cache, env, epochs: int, **kw) -> list[str]:
+    return [sys.executable, "-m", "harness.cli", "train", "--method", "tiny_heatmap",
+            "--task", "all", "--episodes", "1", "--preset", "tiny", "--device", "cpu",
+            "--method-config", json.dumps({"epochs": epochs}), "--out", str(out),
+            "--cache", str(cache), "--no-progress"]
+
+
+def test_a_killed_training_resumes_to_the_same_weights(tmp_path, shared_cache, plugin_env):
+    epochs = 30
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen(_train(killed, shared_cache, plugin_env, epochs),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            env=plugin_env, start_new_session=True)
+    last = killed / "checkpoints" / "last" / "state.json"
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and proc.poll() is None and not last.exists():
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert last.exists(), "the training should have saved an epoch before the kill"
+    assert not (killed / "training.json").exists(), "killed before it finished"
+    resumed = subprocess.run(_train(killed, shared_cache, plugin_env, epochs),
+                             capture_output=True, text=True, env=plugin_env)
+    assert resumed.returncode == 0, resumed.stderr
+    fresh = tmp_path / "fresh"
+    straight = subprocess.run(_train(fresh, shared_cache, plugin_env, epochs),
+                              capture_output=True, text=True, env=plugin_env)
+    assert straight.returncode == 0, straight.stderr
+    assert (killed / "policy" / "model.safetensors").read_bytes() == (
+        fresh / "policy" / "model.safetensors").read_bytes()
+    assert json.loads((killed / "checkpoints" / "last" / "state.json").read_text())[
+        "epoch"] == epochs
