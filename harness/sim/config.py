@@ -63,9 +63,10 @@ class SimConfig:
     # The grasp slips (the gripper lets go where it is) once an edge is stretched this much
     # during the move. A single held vertex dragging a heap pinned by friction stretched
     # springs steadily past the divergence limit (`random` policy, Corner); Deng's picker
-    # likewise refuses moves that would over-stretch the cloth (its `spring_coef`). Oracle
-    # folds stay far below it, so they are unaffected.
-    slip_stretch: float = 3.0
+    # likewise refuses moves that would over-stretch the cloth (its `spring_coef`). Just
+    # below max_edge_stretch: at 3.0 two Trousers leg-over-leg oracle steps slipped; at 3.75
+    # none did (benchmarks/pick_place_style.py).
+    slip_stretch: float = 3.75
     place_clearance: float = 0.01  # metres above the surface under the place point at release
     release_hold_seconds: float = 0.0  # hold still at the place point before release
     # adaptive settling: stop when the max vertex speed stays below threshold for a window
