@@ -21,7 +21,6 @@ every storage on the requested device without consulting the recorded one.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import shutil
@@ -34,6 +33,7 @@ from typing import Any
 import torch
 from safetensors.torch import load_model, save_model
 
+from harness.data.manifest import file_digest
 from harness.jsonvalues import canonical_json, jsonable
 
 __all__ = [
@@ -74,14 +74,6 @@ class CheckpointInfo:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def _write_text(path: Path, text: str) -> None:
     with open(path, "w", encoding="ascii") as handle:
         handle.write(text)
@@ -117,7 +109,7 @@ def save_checkpoint(directory: str | os.PathLike, config: Mapping[str, Any],
                    tmp / OPTIMIZER_FILE)
         state = {"format": FORMAT, "format_version": FORMAT_VERSION, "epoch": int(epoch),
                  "data_digest": str(data_digest), "extra": extra_data,
-                 "sha256": {name: _sha256(tmp / name) for name in FILES[:3]}}
+                 "sha256": {name: file_digest(tmp / name) for name in FILES[:3]}}
         _write_text(tmp / STATE_FILE, canonical_json(state))
         for name in FILES:
             _fsync(tmp / name)
@@ -156,7 +148,7 @@ def read_checkpoint(directory: str | os.PathLike) -> CheckpointInfo:
         raise CheckpointError(f"{path} has checkpoint format_version "
                               f"{state.get('format_version')!r}; this reads {FORMAT_VERSION}")
     for name in FILES[:3]:
-        if state["sha256"].get(name) != _sha256(path / name):
+        if state["sha256"].get(name) != file_digest(path / name):
             raise CheckpointError(f"torn checkpoint {path}: {name} does not match the digest "
                                   f"in {STATE_FILE}")
     return CheckpointInfo(path=path, config=config, epoch=int(state["epoch"]),

@@ -10,31 +10,18 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
 from harness.methods.base import Method, Policy
+from harness.methods.random_policy import SeededPolicy
 from harness.methods.registry import register_method
 from harness.types import Action, Observation
 
 
-class NoopPolicy(Policy):
+class NoopPolicy(SeededPolicy):
     """Grasp a seeded random cloth pixel and put it back where it was."""
 
-    def __init__(self, seed: int) -> None:
-        self.seed = seed
-        self.rng = np.random.default_rng(seed)
-
-    def reset(self) -> None:
-        self.rng = np.random.default_rng(self.seed)
-
     def act(self, observation: Observation) -> Action:
-        rows, cols = np.nonzero(observation.mask)
         h, w = observation.mask.shape
-        if len(rows) == 0:
-            pixel = (w / 2.0, h / 2.0)
-        else:
-            i = int(self.rng.integers(len(rows)))
-            pixel = (cols[i] + 0.5, rows[i] + 0.5)
+        pixel = self.mask_pixel(observation.mask) or (w / 2.0, h / 2.0)
         return Action.single(pixel, pixel)
 
 

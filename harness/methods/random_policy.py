@@ -11,8 +11,8 @@ from harness.methods.registry import register_method
 from harness.types import Action, Observation
 
 
-class RandomPolicy(Policy):
-    """Pick uniformly among cloth-mask pixels, place uniformly in the image."""
+class SeededPolicy(Policy):
+    """A per-episode policy with its own random stream, restarted at every episode."""
 
     def __init__(self, seed: int) -> None:
         self.seed = seed
@@ -21,14 +21,23 @@ class RandomPolicy(Policy):
     def reset(self) -> None:
         self.rng = np.random.default_rng(self.seed)
 
-    def act(self, observation: Observation) -> Action:
-        rows, cols = np.nonzero(observation.mask)
-        h, w = observation.mask.shape
+    def mask_pixel(self, mask: np.ndarray) -> tuple[float, float] | None:
+        """The centre of a uniformly drawn cloth pixel, or None when no cloth is in view."""
+        rows, cols = np.nonzero(mask)
         if len(rows) == 0:
+            return None
+        i = int(self.rng.integers(len(rows)))
+        return (cols[i] + 0.5, rows[i] + 0.5)
+
+
+class RandomPolicy(SeededPolicy):
+    """Pick uniformly among cloth-mask pixels, place uniformly in the image."""
+
+    def act(self, observation: Observation) -> Action:
+        h, w = observation.mask.shape
+        pick = self.mask_pixel(observation.mask)
+        if pick is None:
             pick = (self.rng.uniform(0, w), self.rng.uniform(0, h))
-        else:
-            i = int(self.rng.integers(len(rows)))
-            pick = (cols[i] + 0.5, rows[i] + 0.5)
         place = (self.rng.uniform(0, w), self.rng.uniform(0, h))
         return Action.single(pick, place)
 
