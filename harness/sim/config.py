@@ -4,7 +4,7 @@ Why these numbers: PyBullet's deformable world integrates springs explicitly (on
 damping is implicit), so stiffness is bounded by the timestep (roughly
 k * dt^2 / m_node <= 3.5 with self-collision on); self-collision needs
 2 * collision_margin < edge length; and PyBullet's cloth friction acts weaker than the
-coefficient given (2.0 behaves like mu 0.6-1.0). See /work/shared/reference/NOTES.md §6.
+coefficient given (2.0 behaves like mu 0.6-1.0). See docs/simulator.md.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The default cloth physics backend: a PyBullet mass-spring soft body on a ground box.
 
-Why it is built this way (measured on PyBullet 3.2.7, see NOTES.md §6 and config.py):
+Why it is built this way (measured on PyBullet 3.2.7, see docs/simulator.md and config.py):
 - the deformable world (RESET_USE_DEFORMABLE_WORLD) with a mass-spring OBJ cloth; gravity
   is set before `loadSoftBody`; simulation-mesh vertex order equals OBJ vertex order, so
   mesh vertex indices (keypoints) index `positions()` directly;
@@ -13,7 +13,7 @@ Why it is built this way (measured on PyBullet 3.2.7, see NOTES.md §6 and confi
 - settling is adaptive (stop once the fastest vertex stays slow for a short window) and
   capped, and every few steps the state is checked for divergence.
 
-Episodes in one process are not bitwise reproducible in PyBullet (NOTES.md §6); run each
+Episodes in one process are not bitwise reproducible in PyBullet (docs/simulator.md); run each
 episode through `harness.sim.isolation` where determinism matters.
 """
 
@@ -72,7 +72,7 @@ class PyBulletClothSim:
         """Reset to an empty deformable world: ground box, gravity, timestep, grippers."""
         cfg = self.config
         self._call(p.resetSimulation, p.RESET_USE_DEFORMABLE_WORLD)
-        self._call(p.setGravity, 0.0, 0.0, cfg.gravity)  # before loadSoftBody (NOTES §6)
+        self._call(p.setGravity, 0.0, 0.0, cfg.gravity)  # before loadSoftBody (docs/simulator.md)
         self._call(p.setTimeStep, cfg.timestep)
         half = [cfg.workspace_half_extent + 1.0] * 2 + [0.5 * cfg.ground_thickness]
         col = self._call(p.createCollisionShape, p.GEOM_BOX, halfExtents=half)
