@@ -55,7 +55,7 @@ class SimConfig:
     picker_height: float = 0.05  # metres: the picker centre's height when it grasps (Deng's
     # grasp height, its sphere radius), or the surface under the pick where that is higher
     grasp_radius: float = 0.03  # "arc": metres around the pick point (takes >= 3 vertices)
-    gripper_speed: float = 0.3  # metres per second along the path (default for PickPlaceParams)
+    gripper_speed: float = 0.3  # metres per second along the path (PickPlaceParams.speed None)
     # the arc peaks at max(lift_height, ratio * pick-to-place distance): a flat arc over a
     # long fold (triangle: 0.42 m under 0.1 m of lift) drags the cloth instead of folding it
     min_arc_height_ratio: float = 0.5

@@ -28,7 +28,7 @@ class PickPlaceParams:
     """Per-call primitive parameters (tasks differ in lift height and speed)."""
 
     lift_height: float = 0.1  # metres above the pick height at the top of the path
-    speed: float = 0.2  # metres per second along the gripper path (bounded speed)
+    speed: float | None = None  # metres per second along the path; None: SimConfig.gripper_speed
     grasp_radius: float | None = None  # "arc" style only; None: the config default
     require_grasp: bool = False  # raise EmptyGraspError instead of reporting an empty grasp
 

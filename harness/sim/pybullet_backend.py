@@ -277,7 +277,7 @@ class PyBulletClothSim:
                              f"got {len(moves)}")
         cfg = self.config
         radius = params.grasp_radius if params.grasp_radius is not None else cfg.grasp_radius
-        speed = getattr(params, "speed", None) or cfg.gripper_speed
+        speed = params.speed if params.speed is not None else cfg.gripper_speed
         x = self.positions()
         grasps: list[np.ndarray] = []
         centres: list[np.ndarray] = []
