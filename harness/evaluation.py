@@ -267,11 +267,28 @@ def summarise(config: EvalConfig, records: list[dict]) -> dict:
         "camera": config.camera.to_dict(),
         "threshold_m": config.threshold_m,
         "checkpoint": config.checkpoint,
+        "training": _training(config.checkpoint),
         "splits": {split: _split_summary([r for r in records if r["split"] == split])
                    for split in config.splits},
         "versions": {"fold_harness": harness.__version__, "python": platform.python_version(),
                      "pybullet_api": _pybullet_api_version()},
     }
+
+
+def _training(checkpoint: str | None) -> dict | None:
+    """What the checkpoint was trained on (its training.json, written by `harness train`):
+    tables put a learner's numbers under its number of demonstrations per task."""
+    if checkpoint is None:
+        return None
+    path = Path(checkpoint) / "training.json"
+    try:
+        stored = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {"demos_per_task": None, "tasks": None, "note": f"no readable {path}"}
+    parameters = stored.get("dataset_parameters") or {}
+    return {"demos_per_task": parameters.get("episodes"), "tasks": parameters.get("tasks"),
+            "method_preset": stored.get("method_preset"), "config": stored.get("config"),
+            "dataset": stored.get("dataset")}
 
 
 def _split_summary(records: list[dict]) -> dict:
