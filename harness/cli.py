@@ -120,6 +120,23 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--demos", type=int, default=DEFAULT_DEMOS,
                      help="training demonstrations per task (cached; learners train on them)")
     _device(run)
+
+    table = sub.add_parser("table", help="results as the paper's Table I (or IV): LaTeX, "
+                                         "Markdown, CSV")
+    table.add_argument("paths", nargs="*", type=Path,
+                       help="summary.json files or directories (default: results/)")
+    table.add_argument("--format", default="markdown", help="latex, markdown (default) or csv")
+    table.add_argument("--rate", default=DEFAULT_RATE, help="the rate of every cell "
+                       "(default success_rate, the paper's)")
+    table.add_argument("--published", action="store_true",
+                       help="add the paper's numbers (SoftGym) in columns labelled published")
+    table.add_argument("--ci", nargs="?", const="bootstrap", default=None,
+                       help="95%% intervals: bootstrap (over episodes; the default) or wilson")
+    table.add_argument("--compare", nargs=2, metavar=("A", "B"), default=None,
+                       help="rows of A - B with a paired bootstrap interval over episodes")
+    table.add_argument("--floors", action="store_true", help="add the noop and random rows")
+    table.add_argument("--layout", default="table1", help="table1 (default) or table4")
+    table.add_argument("--out", type=Path, default=None, help="write the table to a file")
     return parser
 
 
@@ -330,6 +347,9 @@ def main(argv: list[str] | None = None) -> int:
             cmd_render(args)
         elif args.command == "run":
             evaluated = cmd_run(args)
+        elif args.command == "table":
+            from harness.table_cli import cmd_table
+            cmd_table(args)
         sys.stdout.flush()
     except BrokenPipeError:
         return _stdout_closed()

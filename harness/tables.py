@@ -2,7 +2,30 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass, replace
+
+from harness.intervals import (
+    CAPTIONS,
+    bootstrap_interval,
+    paired_difference,
+    validate_interval,
+    wilson_interval,
+)
 from harness.metrics import DEFAULT_RATE, RATES
+from harness.table_data import RATE_TRIALS, MeasuredCell, seeds_text
+from harness.table_render import (
+    BLANK,
+    MISSING,
+    MISSING_TEXT,
+    NOT_APPLICABLE,
+    NOT_APPLICABLE_TEXT,
+    Cell,
+    Column,
+    Row,
+    RowGroup,
+    Table,
+    emphasise,
+)
 
 SPLIT_TITLES = {"si": "SI", "usi": "USI", "ut": "UT"}
 # what each rate averages over, for the count shown beside it
@@ -54,3 +77,302 @@ def markdown_table(summaries: list[dict], rate: str = DEFAULT_RATE) -> str:
             cells.append(f"{_percent(stats[rate])} ({_percent(stats['method_step_success_rate'])})")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+# ---- the paper's layouts (`harness table`) ------------------------------------------------
+# Table I ("Unimanual simulation results") and Table IV ("Ablations") of the BiFold paper
+# (results/README.md, "Provenance of published-results.json"), built as a generic
+# harness.table_render.Table so the same renderers serve every layout.
+
+LAYOUTS = ("table1", "table4")
+SPLIT_ORDER = ("si", "usi", "ut")
+SPLIT_GROUP_TITLES = {"si": "Seen instructions", "usi": "Unseen instructions",
+                      "ut": "Unseen tasks"}
+PUBLISHED_SPLITS = {"si": "seen_instructions", "usi": "unseen_instructions",
+                    "ut": "unseen_tasks"}
+TASK_TITLES = {"corner": "Corner", "triangle": "Triangle", "half": "Half",
+               "tshirt": "T-shirt", "trousers": "Trousers"}
+METHOD_TITLES = {"foldsformer": "Foldsformer", "cliport": "CLIPort", "deng": "Deng et al.",
+                 "bifold_no_context": "BiFold w/o context", "bifold": "BiFold",
+                 "cross_attention": "Cross-attention", "text_unet": "Text-conditioned U-Net",
+                 "t5_text_encoder": "T5 text encoder", "oracle": "oracle (reference)",
+                 "noop": "noop (floor)", "random": "random (floor)"}
+PAPER_ORDER = {"table1": ("foldsformer", "cliport", "deng", "bifold_no_context", "bifold"),
+               "table4": ("bifold", "cross_attention", "text_unet", "t5_text_encoder")}
+PUBLISHED_KEYS = {"table1": "table1_unimanual_success_percent",
+                  "table4": "table4_ablations_1000_demos_success_percent"}
+TABLE4_DEMOS = 1000  # the paper's Table IV: 1000 demonstrations per task
+REFERENCES = ("oracle",)  # shown, never ranked: the oracle replays the reference
+FLOORS = ("noop", "random")  # shown with --floors, never ranked
+# methods that cannot be run on a split: Foldsformer is goal-image conditioned, it reads
+# no instruction (the paper's Table I lists it only under seen instructions)
+NOT_APPLICABLE_SPLITS = {"foldsformer": ("usi", "ut")}
+MEASURED_BAND = "measured here (PyBullet)"
+PUBLISHED_BAND = "published (BiFold paper, SoftGym)"
+RATE_CAPTIONS = {
+    "success_rate": "success_rate, every scored step with the oracle's steps included "
+                    "(the paper's definition)",
+    "method_step_success_rate": "method_step_success_rate, only the steps the method "
+                                "performs",
+    "episode_success_rate": "episode_success_rate, episodes in which every method step "
+                            "succeeds",
+}
+
+
+def validate_layout(layout: str) -> str:
+    if layout not in LAYOUTS:
+        raise ValueError(f"unknown layout {layout!r}; valid layouts: {', '.join(LAYOUTS)}")
+    return layout
+
+
+@dataclass(frozen=True)
+class TableOptions:
+    layout: str = "table1"
+    rate: str = DEFAULT_RATE
+    interval: str | None = None  # harness.intervals.INTERVALS, or no intervals
+    floors: bool = False
+    published: dict | None = None  # the contents of published-results.json
+    compare: tuple[str, str] | None = None
+
+
+@dataclass(frozen=True)
+class _Column:
+    band: str  # "measured" or "published"
+    task: str
+    demos: int | None  # None: Table IV (one count), or the single "any" column
+
+
+def _tasks(cells: list[MeasuredCell]) -> list[str]:
+    from tasks import list_tasks
+
+    known = list_tasks()
+    return known + sorted({c.task for c in cells} - set(known))
+
+
+def _measured_demos(cells: list[MeasuredCell], layout: str) -> list[int | None]:
+    """Table I: one column per number of demonstrations a learned run was trained on;
+    with no learned run, one column (`any`), since scripted methods learn from none."""
+    if layout == "table4":
+        return [None]
+    counts = sorted({c.demos for c in cells if c.learned and c.demos is not None})
+    if any(c.learned and c.demos is None for c in cells):
+        counts.append(None)  # a checkpoint whose training.json is unreadable: "unknown"
+    return counts or [None]
+
+
+def _columns(cells: list[MeasuredCell], options: TableOptions) -> list[_Column]:
+    tasks = _tasks(cells)
+    columns = [_Column("measured", t, d) for t in tasks
+               for d in _measured_demos(cells, options.layout)]
+    if options.published is not None:
+        demos: list[int | None] = [100, 1000] if options.layout == "table1" else [None]
+        columns += [_Column("published", t, d) for t in tasks if t in TASK_TITLES
+                    for d in demos]
+    return columns
+
+
+def _column_path(column: _Column, options: TableOptions, learned: bool) -> tuple[str, ...]:
+    path: tuple[str, ...] = (TASK_TITLES.get(column.task, column.task),)
+    if options.layout == "table1":
+        label = "any" if column.band == "measured" and not learned else (
+            "unknown" if column.demos is None else str(column.demos))
+        path += (label,)
+    if options.published is not None:
+        path = (MEASURED_BAND if column.band == "measured" else PUBLISHED_BAND, *path)
+    return path
+
+
+def _methods(cells: list[MeasuredCell], options: TableOptions) -> list[str]:
+    """Paper methods first (in the paper's order), then other methods, then the oracle and,
+    with --floors, the floors."""
+    measured = {c.method for c in cells}
+    paper = PAPER_ORDER[options.layout]
+    published = set()
+    if options.published is not None:
+        table = options.published.get(PUBLISHED_KEYS[options.layout], {})
+        published = {m for split in PUBLISHED_SPLITS.values()
+                     for m in (table.get(split) or {})}
+    shown = measured | published
+    others = sorted(shown - set(paper) - set(REFERENCES) - set(FLOORS))
+    methods = [m for m in paper if m in shown] + others
+    methods += [m for m in REFERENCES if m in shown]
+    if options.floors:
+        methods += [m for m in FLOORS if m in shown]
+    return methods
+
+
+def _measured_cell(index: dict, method: str, split: str, column: _Column,
+                   layout: str) -> MeasuredCell | None:
+    scripted = index.get((method, column.task, split, None, False))
+    if scripted is not None:
+        return scripted
+    demos = TABLE4_DEMOS if layout == "table4" else column.demos
+    return index.get((method, column.task, split, demos, True))
+
+
+def _published_cell(options: TableOptions, method: str, split: str, column: _Column) -> Cell:
+    table = (options.published or {}).get(PUBLISHED_KEYS[options.layout], {})
+    if not any(method in (table.get(s) or {}) for s in PUBLISHED_SPLITS.values()):
+        return Cell(state=BLANK)
+    by_task = (table.get(PUBLISHED_SPLITS[split]) or {}).get(method)
+    if by_task is None:
+        return Cell(state=NOT_APPLICABLE)
+    value = by_task.get(column.task)
+    if isinstance(value, dict):
+        value = value.get(str(column.demos))
+    if value is None:
+        return Cell(state=MISSING)
+    return Cell(value=float(value), note="published-results.json (SoftGym)")
+
+
+def _provenance(cell: MeasuredCell) -> str:
+    scored = ("" if cell.scored_episodes == cell.episodes
+              else f" ({cell.scored_episodes} scored)")
+    return (f"preset {cell.preset}, episode seeds {seeds_text(cell.seeds)}, "
+            f"{cell.episodes} episodes per split{scored}")
+
+
+class _Context:
+    """What building the cells of one table gathers for its footnotes."""
+
+    def __init__(self) -> None:
+        self.provenances: dict[str, str] = {}  # provenance -> marker
+        self.interval_notes: set[str] = set()
+
+
+def _interval(cell: MeasuredCell, interval: str | None, context: _Context
+              ) -> tuple[float, float] | None:
+    if interval is None or cell.value is None:
+        return None
+    if interval == "wilson":
+        bounds = wilson_interval(cell.successes, cell.trials)
+    else:
+        if cell.outcomes is None:
+            context.interval_notes.add(cell.outcomes_note or f"no records in {cell.source}")
+            return None
+        bounds = bootstrap_interval(list(cell.outcomes.values()))
+    return None if bounds is None else (100 * bounds[0], 100 * bounds[1])
+
+
+def _value_cell(cell: MeasuredCell, options: TableOptions, context: _Context) -> Cell:
+    provenance = _provenance(cell)
+    marker = context.provenances.setdefault(provenance, chr(ord("a") + len(context.provenances)))
+    count = RATE_TRIALS[options.rate].replace("_", " ")
+    note = f"{cell.source}; {provenance}; {cell.successes} of {cell.trials} {count}"
+    return Cell(value=None if cell.value is None else 100 * cell.value,
+                interval=_interval(cell, options.interval, context), marker=marker, note=note)
+
+
+def _compare_cell(index: dict, pair: tuple[str, str], split: str, column: _Column,
+                  layout: str) -> Cell:
+    if column.band != "measured":
+        return Cell(state=BLANK)
+    a, b = (_measured_cell(index, m, split, column, layout) for m in pair)
+    if a is None or b is None:
+        return Cell(state=MISSING, note="a run of one of the two methods is missing")
+    if a.outcomes is None or b.outcomes is None:
+        return Cell(state=MISSING, note=a.outcomes_note or b.outcomes_note)
+    if a.preset != b.preset:
+        return Cell(state=MISSING, note=f"presets differ ({a.preset}, {b.preset})")
+    difference = paired_difference(a.outcomes, b.outcomes)
+    if difference.value is None:
+        return Cell(state=MISSING, note=f"{difference.pairs} paired episodes with trials")
+    interval = difference.interval
+    return Cell(value=100 * difference.value, text=f"{100 * difference.value:+.1f}",
+                interval=None if interval is None else (100 * interval[0], 100 * interval[1]),
+                note=f"{difference.pairs} paired episodes; {a.source} vs {b.source}")
+
+
+def _caption(options: TableOptions, learned: bool) -> str:
+    head = ("Unimanual success rates (%)" if options.layout == "table1"
+            else f"Ablations: success rates (%) with {TABLE4_DEMOS} demonstrations per task")
+    parts = [f"{head}; rate: {RATE_CAPTIONS[options.rate]}.",
+             "Best per column and split in bold" + (
+                 ", second best underlined" if options.layout == "table1" else "")
+             + "; the oracle, the floors and differences are not ranked."]
+    if options.interval is not None:
+        parts.append(f"Brackets: {CAPTIONS[options.interval]}.")
+    if options.layout == "table1" and not learned:
+        parts.append("Scripted methods learn from no demonstrations (column: any).")
+    elif options.layout == "table1":
+        parts.append("Scripted methods learn from no demonstrations: their value is "
+                     "repeated under every number of demonstrations.")
+    if options.published is not None:
+        parts.append("Published columns are the BiFold paper's numbers, measured in "
+                     "SoftGym (NVIDIA FleX), another simulator: not targets for PyBullet.")
+    return " ".join(parts)
+
+
+def results_table(cells: list[MeasuredCell], options: TableOptions) -> Table:
+    """Table I or Table IV of measured cells (and published ones), as a generic Table."""
+    validate_rate(options.rate)
+    validate_layout(options.layout)
+    if options.interval is not None:
+        validate_interval(options.interval)
+    index = {(c.method, c.task, c.split, c.demos, c.learned): c for c in cells}
+    learned = any(c.learned for c in cells)
+    columns = _columns(cells, options)
+    methods = _methods(cells, options)
+    if options.compare is not None:
+        for name in options.compare:
+            if name not in {c.method for c in cells}:
+                raise ValueError(f"--compare: no run of method {name!r}; methods with runs: "
+                                 f"{', '.join(sorted({c.method for c in cells})) or 'none'}")
+    context = _Context()
+    groups = []
+    for split in SPLIT_ORDER:
+        rows = []
+        for method in methods:
+            row_cells = []
+            for column in columns:
+                if column.band == "published":
+                    row_cells.append(_published_cell(options, method, split, column))
+                elif split in NOT_APPLICABLE_SPLITS.get(method, ()):
+                    row_cells.append(Cell(state=NOT_APPLICABLE))
+                elif (found := _measured_cell(index, method, split, column,
+                                              options.layout)) is None:
+                    row_cells.append(Cell(state=MISSING))
+                else:
+                    row_cells.append(_value_cell(found, options, context))
+            reference = method in REFERENCES or method in FLOORS
+            first_reference = reference and bool(rows) and all(r.ranked for r in rows)
+            rows.append(Row(METHOD_TITLES.get(method, method), tuple(row_cells),
+                            ranked=not reference, rule_above=first_reference))
+        if options.compare is not None:
+            a, b = options.compare
+            rows.append(Row(f"{a} - {b} (paired)", tuple(
+                _compare_cell(index, options.compare, split, column, options.layout)
+                for column in columns), ranked=False, rule_above=True))
+        groups.append(RowGroup(SPLIT_GROUP_TITLES[split], tuple(rows)))
+    table = Table(caption=_caption(options, learned),
+                  stub="Method / Task" + (" / demos" if options.layout == "table1" else ""),
+                  columns=tuple(Column(_column_path(c, options, learned)) for c in columns),
+                  groups=tuple(groups),
+                  footnotes=_footnotes(context, options),
+                  label="tab:" + options.layout)
+    if len(context.provenances) == 1:  # one footnote says it for every cell
+        table = _without_markers(table)
+    return emphasise(table, second=options.layout == "table1")
+
+
+def _without_markers(table: Table) -> Table:
+    groups = tuple(replace(g, rows=tuple(replace(r, cells=tuple(replace(c, marker=None)
+                                                                for c in r.cells))
+                                         for r in g.rows)) for g in table.groups)
+    return replace(table, groups=groups)
+
+
+def _footnotes(context: _Context, options: TableOptions) -> tuple[str, ...]:
+    notes = [f"{MISSING_TEXT}: no run found (missing, not zero); {NOT_APPLICABLE_TEXT}: the "
+             "method does not apply."]
+    if len(context.provenances) == 1:
+        notes.append(f"All measured cells: {next(iter(context.provenances))}.")
+    else:
+        notes += [f"{marker}: {text}." for text, marker in context.provenances.items()]
+    if options.compare is not None:
+        a, b = options.compare
+        paired = CAPTIONS["bootstrap"].replace("over episodes", "over episode pairs")
+        notes.append(f"{a} - {b}: difference in points over the episodes both were scored "
+                     f"on, with {paired}.")
+    notes += [f"No interval: {note}." for note in sorted(context.interval_notes)]
+    return tuple(notes)

@@ -1,0 +1,164 @@
+"""Summaries (and their records) read into the measured cells of a results table.
+
+One cell is one (method, task, split, demonstrations) of one run's summary.json. The
+number of demonstrations comes from `summary["training"]["demos_per_task"]`
+(harness.evaluation records it from the checkpoint's training.json). Scripted methods
+(oracle, noop, random, ...) have `training` None: they learn nothing, so their cell has
+`demos` None and a layout shows it under every demonstration count (harness.tables).
+
+A cell keeps where it came from (the run directory, its episode seeds, episode count and
+simulator preset), so a table can say which runs every number rests on, and optionally
+the per-episode outcomes of records.jsonl, which the bootstrap and the paired comparison
+resample (harness.intervals).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from harness.intervals import Outcome
+from harness.records import read_records
+
+SUMMARY = "summary.json"  # harness.evaluation.SUMMARY, without importing the simulator
+RECORDS = "records.jsonl"  # harness.evaluation.RECORDS
+# what each rate counts as a trial (harness.metrics.summarise_split)
+RATE_TRIALS = {"success_rate": "steps", "method_step_success_rate": "method_steps",
+               "episode_success_rate": "scored_episodes"}
+EpisodeKey = tuple[str, int]  # (split, episode seed): the same seed is the same episode
+
+
+@dataclass(frozen=True)
+class MeasuredCell:
+    method: str
+    task: str
+    split: str
+    demos: int | None  # demonstrations per task; None: scripted, or unknown (see learned)
+    learned: bool  # the run evaluated a checkpoint
+    rate: str
+    value: float | None  # the summary's rate (None: nothing to average)
+    successes: int
+    trials: int
+    episodes: int
+    scored_episodes: int
+    seeds: tuple[int, ...]
+    preset: str
+    source: Path  # the run directory
+    outcomes: dict[EpisodeKey, Outcome] | None = None  # None: records not read or unusable
+    outcomes_note: str | None = None  # why outcomes is None, when records were asked for
+
+
+def find_summaries(paths: Sequence[Path]) -> list[Path]:
+    """The summary.json files of `paths`: files as given, directories searched below."""
+    found: list[Path] = []
+    for path in paths:
+        if path.is_dir():
+            found.extend(sorted(path.rglob(SUMMARY)))
+        elif path.is_file():
+            found.append(path)
+        else:
+            raise ValueError(f"{path}: no such file or directory (give summary.json files "
+                             "or directories that hold them)")
+    return list(dict.fromkeys(p.resolve() for p in found))
+
+
+def load_summary(path: Path) -> dict:
+    try:
+        summary = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValueError(f"{path} is not readable JSON ({err})") from err
+    if not isinstance(summary, dict) or not {"method", "task", "splits"} <= set(summary):
+        raise ValueError(f"{path} is not a summary of `harness eval` (no method, task, splits)")
+    return summary
+
+
+def episode_outcomes(records: Iterable[dict], split: str, rate: str) -> dict[EpisodeKey, Outcome]:
+    """Per scored episode of `split`, its successes and trials under `rate`.
+
+    The first record of an episode wins and episodes whose oracle reference diverged are
+    not scored, exactly as harness.evaluation.summarise and harness.metrics do."""
+    first: dict[tuple[str, int], dict] = {}
+    for record in records:
+        first.setdefault((record["split"], record["episode"]), record)
+    outcomes = {}
+    for (record_split, episode), record in sorted(first.items()):
+        if record_split != split or record["status"] == "reference_diverged":
+            continue
+        steps = record["steps"]
+        method = [s for s in steps if s["method_acts"]]
+        if rate == "success_rate":
+            outcome = Outcome(sum(bool(s["success"]) for s in steps), len(steps))
+        elif rate == "method_step_success_rate":
+            outcome = Outcome(sum(bool(s["success"]) for s in method), len(method))
+        else:
+            outcome = Outcome(int(all(s["success"] for s in method)), 1)
+        outcomes[(split, int(record.get("seed", episode)))] = outcome
+    return outcomes
+
+
+def _demos(summary: dict) -> tuple[int | None, bool]:
+    training = summary.get("training")
+    if training is None:
+        return None, False
+    demos = training.get("demos_per_task")
+    return (demos if isinstance(demos, int) else None), True
+
+
+def summary_cells(summary: dict, source: Path, rate: str,
+                  records: list[dict] | None = None) -> list[MeasuredCell]:
+    """One cell per split of a summary; with `records`, each cell carries its episodes'
+    outcomes when they add up to the summary's counts (otherwise a note says why not)."""
+    demos, learned = _demos(summary)
+    cells = []
+    for split, stats in summary["splits"].items():
+        trials = int(stats[RATE_TRIALS[rate]])
+        value = stats[rate]
+        successes = 0 if value is None else round(value * trials)
+        outcomes, note = None, None
+        if records is not None:
+            outcomes = episode_outcomes(records, split, rate)
+            counted = (sum(o.successes for o in outcomes.values()),
+                       sum(o.trials for o in outcomes.values()))
+            if not records:
+                outcomes, note = None, f"no {RECORDS} in {source}"
+            elif counted != (successes, trials):
+                outcomes, note = None, (f"{source / RECORDS} does not add up to its "
+                                        f"{SUMMARY} (rerun `harness eval` to resummarise)")
+        cells.append(MeasuredCell(
+            method=summary["method"], task=summary["task"], split=split, demos=demos,
+            learned=learned, rate=rate, value=value, successes=successes, trials=trials,
+            episodes=int(stats["episodes"]), scored_episodes=int(stats["scored_episodes"]),
+            seeds=tuple(summary.get("episode_seeds", ())),
+            preset=str(summary.get("sim_preset", "?")), source=source,
+            outcomes=outcomes, outcomes_note=note))
+    return cells
+
+
+def load_cells(paths: Sequence[Path], rate: str, with_outcomes: bool = False
+               ) -> list[MeasuredCell]:
+    """The cells of every summary under `paths`; two runs for one cell are refused, since
+    a table that silently picked one would not say which it shows."""
+    cells: dict[tuple, MeasuredCell] = {}
+    for path in find_summaries(paths):
+        summary = load_summary(path)
+        records = read_records(path.parent / RECORDS) if with_outcomes else None
+        for cell in summary_cells(summary, path.parent, rate, records):
+            key = (cell.method, cell.task, cell.split, cell.demos, cell.learned)
+            if key in cells:
+                raise ValueError(f"two runs for {cell.method} on {cell.task} {cell.split}: "
+                                 f"{cells[key].source} and {cell.source}; give the paths "
+                                 "of one")
+            cells[key] = cell
+    return list(cells.values())
+
+
+def seeds_text(seeds: Sequence[int]) -> str:
+    """`0-9` for a contiguous range, else the seeds listed."""
+    if not seeds:
+        return "?"
+    ordered = sorted(seeds)
+    if ordered == list(range(ordered[0], ordered[-1] + 1)) and len(ordered) > 2:
+        return f"{ordered[0]}-{ordered[-1]}"
+    return ", ".join(str(s) for s in ordered)

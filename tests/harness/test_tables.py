@@ -1,0 +1,373 @@
+"""`harness table`: Table I / IV from hand-made summary.json and records.jsonl files.
+
+No simulator: every run here is written by `_run` from step flags, summarised with the
+metric's own harness.metrics.summarise_split, as harness.evaluation.summarise does.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from harness.cli import main
+from harness.intervals import Outcome, bootstrap_interval, paired_difference, wilson_interval
+from harness.metrics import summarise_split
+from harness.table_render import Cell, Column, Row, RowGroup, Table, emphasise, render_latex
+
+REPO = Path(__file__).resolve().parents[2]
+TASKS = ("corner", "triangle", "half", "tshirt", "trousers")
+SPLITS = ("si", "usi", "ut")
+README_BEGIN = "<!-- harness table: begin (harness table --format markdown --floors) -->"
+README_END = "<!-- harness table: end -->"
+
+# An episode: a list of (method_acts, success) steps.
+Episode = list[tuple[bool, bool]]
+
+
+def _run(root: Path, method: str, task: str, splits: dict[str, list[Episode]],
+         demos: int | None = None, seed: int = 0, preset: str = "default") -> Path:
+    """A run directory with records.jsonl and the summary.json harness.evaluation writes."""
+    out = root / f"{method}-{task}-{preset}-{demos}-{seed}"
+    out.mkdir(parents=True)
+    records, summary_splits = [], {}
+    for split, episodes in splits.items():
+        split_records = []
+        for e, steps in enumerate(episodes):
+            split_records.append({
+                "split": split, "episode": e, "seed": seed + e, "status": "ok", "run": "x",
+                "steps": [{"index": i, "method_acts": acts, "success": ok, "error_m": 0.0,
+                           "mask_iou": 1.0} for i, (acts, ok) in enumerate(steps)]})
+        records += split_records
+        summary_splits[split] = {**summarise_split(split_records), "method_error_episodes": 0,
+                                 "refused_steps": 0}
+    n = max(len(v) for v in splits.values())
+    training = None if demos is None else {"demos_per_task": demos, "tasks": [task]}
+    summary = {"method": method, "task": task, "seed": seed,
+               "episode_seeds": list(range(seed, seed + n)), "sim_preset": preset,
+               "checkpoint": None if demos is None else "ckpt", "training": training,
+               "splits": summary_splits}
+    (out / "summary.json").write_text(json.dumps(summary))
+    (out / "records.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
+    return out
+
+
+def _episodes(successes: int, total: int, steps: int = 1) -> list[Episode]:
+    """`total` one-method-step episodes (plus oracle steps that succeed), `successes` pass."""
+    return [[(True, e < successes)] + [(False, True)] * (steps - 1) for e in range(total)]
+
+
+def _table(capsys, *argv: str) -> str:
+    assert main(["table", *argv]) == 0
+    return capsys.readouterr().out
+
+
+def _rows(markdown: str) -> dict[str, list[list[str]]]:
+    """Markdown rows per group title: label -> cells (stripped)."""
+    groups: dict[str, list[list[str]]] = {}
+    current = ""
+    for line in markdown.splitlines():
+        if not line.startswith("| ") or line.startswith("|---"):
+            continue
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if cells[0].startswith("**") and all(not c for c in cells[1:]):
+            current = cells[0].strip("*")
+            groups[current] = []
+        elif current:
+            groups[current].append(cells)
+    return groups
+
+
+# ---- intervals ----------------------------------------------------------------------------
+
+def test_wilson_interval_matches_hand_computation() -> None:
+    # 8 of 10, z = 1.959964: centre = (0.8 + z^2/20) / (1 + z^2/10) = 0.99207 / 1.38415
+    # = 0.71674; half-width = z sqrt(0.8*0.2/10 + z^2/400) / 1.38415 = 0.22657
+    low, high = wilson_interval(8, 10)
+    assert low == pytest.approx(0.71674 - 0.22657, abs=1e-4)  # 0.4902
+    assert high == pytest.approx(0.71674 + 0.22657, abs=1e-4)  # 0.9433
+    # 0 of 10: [0, z^2/10 / (1 + z^2/10)] = [0, 0.27753]; 10 of 10 mirrors it
+    assert wilson_interval(0, 10) == pytest.approx((0.0, 0.27753), abs=1e-4)
+    assert wilson_interval(10, 10) == pytest.approx((0.72247, 1.0), abs=1e-4)
+    assert wilson_interval(0, 0) is None
+
+
+def test_bootstrap_is_seeded_and_brackets_the_rate() -> None:
+    outcomes = [Outcome(s, 3) for s in (3, 1, 2, 3, 0, 3, 2, 3, 3, 1)]
+    first = bootstrap_interval(outcomes)
+    assert first == bootstrap_interval(outcomes)  # seeded: the same table twice
+    rate = sum(o.successes for o in outcomes) / sum(o.trials for o in outcomes)
+    assert first[0] < rate < first[1]
+    assert bootstrap_interval([Outcome(2, 2)] * 5) == (1.0, 1.0)
+    assert bootstrap_interval([]) is None
+
+
+def test_paired_difference_uses_only_shared_episodes() -> None:
+    a = {("si", k): Outcome(1, 1) for k in range(10)}
+    b = {("si", k): Outcome(int(k < 5), 1) for k in range(12)}  # episodes 10, 11: unpaired
+    difference = paired_difference(a, b)
+    assert difference.pairs == 10
+    assert difference.value == pytest.approx(0.5)
+    low, high = difference.interval
+    assert 0.0 < low <= 0.5 <= high <= 1.0
+
+
+# ---- ranking ------------------------------------------------------------------------------
+
+def _ranked(values: list[float | None], ranked: list[bool] | None = None) -> list[str | None]:
+    ranked = ranked or [True] * len(values)
+    rows = tuple(Row(f"m{i}", (Cell(state="missing") if v is None else Cell(value=v),), r)
+                 for i, (v, r) in enumerate(zip(values, ranked, strict=True)))
+    table = emphasise(Table("c", "m", (Column(("x",)),), (RowGroup("g", rows),)))
+    return [row.cells[0].emphasis for row in table.groups[0].rows]
+
+
+def test_best_bold_second_underlined_with_known_numbers() -> None:
+    assert _ranked([80.0, 92.0, 91.0, None]) == [None, "best", "second", None]
+    # the paper's USI Triangle 1000: 92.0 bold, both 91.0 underlined
+    assert _ranked([74.0, 92.0, 91.0, 91.0]) == [None, "best", "second", "second"]
+    # three at 100.0 (the paper's SI Corner): all bold, nothing second
+    assert _ranked([80.0, 78.0, 100.0, 100.0, 100.0]) == [None, None, "best", "best", "best"]
+    # ranked on the printed number: 90.04 and 90.01 tie at 90.0
+    assert _ranked([90.04, 90.01, 50.0]) == ["best", "best", None]
+    # the oracle and the floors are shown but never ranked
+    assert _ranked([100.0, 60.0, 40.0], [False, True, True]) == [None, "best", "second"]
+
+
+def test_bold_and_underline_in_rendered_table(tmp_path: Path, capsys) -> None:
+    _run(tmp_path, "bifold", "corner", {"si": _episodes(9, 10)}, demos=100)
+    _run(tmp_path, "deng", "corner", {"si": _episodes(7, 10)}, demos=100)
+    _run(tmp_path, "cliport", "corner", {"si": _episodes(5, 10)}, demos=100)
+    _run(tmp_path, "oracle", "corner", {"si": _episodes(10, 10)})
+    text = _table(capsys, str(tmp_path))
+    si = {row[0]: row[1] for row in _rows(text)["Seen instructions"]}
+    assert si["BiFold"].startswith("**90.0**")
+    assert si["Deng et al."].startswith("<ins>70.0</ins>")
+    assert si["CLIPort"].startswith("50.0")
+    assert si["oracle (reference)"].startswith("100.0")  # not bold: not ranked
+    latex = _table(capsys, str(tmp_path), "--format", "latex")
+    assert r"\textbf{90.0}" in latex and r"\underline{70.0}" in latex
+    assert r"\textbf{100.0}" not in latex
+
+
+# ---- cells --------------------------------------------------------------------------------
+
+def test_wilson_interval_in_a_cell(tmp_path: Path, capsys) -> None:
+    # success_rate counts every step: 2 steps per episode, 10 episodes, 15 of 20 succeed
+    episodes = [[(True, e < 5), (False, True)] for e in range(10)]
+    _run(tmp_path, "deng", "half", {"si": episodes}, demos=100)
+    text = _table(capsys, str(tmp_path), "--ci", "wilson")
+    low, high = wilson_interval(15, 20)
+    half = {row[0]: row for row in _rows(text)["Seen instructions"]}["Deng et al."]
+    assert half[TASKS.index("half") + 1] == f"**75.0** [{100 * low:.1f}, {100 * high:.1f}]"
+    assert "Wilson" in text.split("\n\n")[-1]  # named in the caption
+    boot = _table(capsys, str(tmp_path), "--ci")
+    assert "cluster bootstrap over episodes" in boot
+
+
+def test_missing_is_not_zero_and_foldsformer_does_not_apply(tmp_path: Path, capsys) -> None:
+    _run(tmp_path, "foldsformer", "corner", {"si": _episodes(3, 4)}, demos=100)
+    _run(tmp_path, "deng", "corner", {"si": _episodes(0, 4), "usi": _episodes(0, 4)},
+         demos=100)
+    groups = _rows(_table(capsys, str(tmp_path)))
+    si = {row[0]: row[1:] for row in groups["Seen instructions"]}
+    usi = {row[0]: row[1:] for row in groups["Unseen instructions"]}
+    ut = {row[0]: row[1:] for row in groups["Unseen tasks"]}
+    assert si["Foldsformer"][0].startswith("**75.0**")
+    assert usi["Foldsformer"] == ["--"] * len(TASKS)
+    assert si["Deng et al."][0] == "<ins>0.0</ins>"  # a measured zero is a number (second)
+    assert si["Deng et al."][1:] == ["?"] * (len(TASKS) - 1)  # not run: missing
+    assert usi["Deng et al."][0].startswith("**0.0**")
+    assert ut["Deng et al."] == ["?"] * len(TASKS)
+
+
+def test_scripted_methods_under_every_demo_count(tmp_path: Path, capsys) -> None:
+    _run(tmp_path, "deng", "corner", {"si": _episodes(5, 10)}, demos=100)
+    _run(tmp_path, "deng", "corner", {"si": _episodes(8, 10)}, demos=1000)
+    _run(tmp_path, "noop", "corner", {"si": _episodes(2, 10)})
+    text = _table(capsys, str(tmp_path), "--floors")
+    header = text.splitlines()[0]
+    assert "Corner 100 | Corner 1000" in header
+    si = {row[0]: row[1:] for row in _rows(text)["Seen instructions"]}
+    assert si["Deng et al."][:2] == ["**50.0**", "**80.0**"]
+    assert si["noop (floor)"][:2] == ["20.0", "20.0"]
+    assert "repeated under every number of demonstrations" in text
+    # scripted runs alone: one `any` column per task
+    only = tmp_path / "only"
+    _run(only, "oracle", "corner", {"si": _episodes(10, 10)})
+    assert "Corner any" in _table(capsys, str(only)).splitlines()[0]
+
+
+def test_floors_only_on_request(tmp_path: Path, capsys) -> None:
+    _run(tmp_path, "oracle", "corner", {"si": _episodes(10, 10)})
+    _run(tmp_path, "random", "corner", {"si": _episodes(1, 10)})
+    assert "random (floor)" not in _table(capsys, str(tmp_path))
+    assert "random (floor)" in _table(capsys, str(tmp_path), "--floors")
+
+
+def test_provenance_says_which_runs(tmp_path: Path, capsys) -> None:
+    _run(tmp_path, "oracle", "corner", {"si": _episodes(10, 10)})
+    text = _table(capsys, str(tmp_path))
+    assert "All measured cells: preset default, episode seeds 0-9, 10 episodes per split" in text
+    _run(tmp_path, "oracle", "half", {"si": _episodes(4, 4)}, seed=100, preset="tiny")
+    text = _table(capsys, str(tmp_path))
+    assert "<sup>a</sup>" in text and "<sup>b</sup>" in text
+    assert "b: preset tiny, episode seeds 100-103, 4 episodes per split." in text
+    rows = list(csv.DictReader(io.StringIO(_table(capsys, str(tmp_path), "--format", "csv"))))
+    cell = next(r for r in rows if r["row"] == "oracle (reference)" and r["column"] == "Half any"
+                and r["group"] == "Seen instructions")
+    assert cell["state"] == "value" and float(cell["value"]) == 100.0
+    assert "oracle-half-tiny" in cell["provenance"] and "4 of 4 steps" in cell["provenance"]
+
+
+def test_compare_is_paired_over_shared_episodes(tmp_path: Path, capsys) -> None:
+    _run(tmp_path, "bifold", "corner", {"si": _episodes(9, 10)}, demos=100)
+    _run(tmp_path, "deng", "corner", {"si": _episodes(4, 10)}, demos=100)
+    text = _table(capsys, str(tmp_path), "--compare", "bifold", "deng")
+    si = {row[0]: row[1:] for row in _rows(text)["Seen instructions"]}
+    difference = paired_difference(
+        {("si", k): Outcome(int(k < 9), 1) for k in range(10)},
+        {("si", k): Outcome(int(k < 4), 1) for k in range(10)})
+    low, high = (100 * x for x in difference.interval)
+    assert si["bifold - deng (paired)"][0] == f"+50.0 [{low:.1f}, {high:.1f}]"
+    assert si["bifold - deng (paired)"][1] == "?"
+    assert main(["table", str(tmp_path), "--compare", "bifold", "clip"]) == 2
+    assert "no run of method 'clip'" in capsys.readouterr().err
+
+
+def test_published_columns_are_labelled(tmp_path: Path, capsys, monkeypatch) -> None:
+    _run(tmp_path, "deng", "corner", {"si": _episodes(9, 10)}, demos=100)
+    monkeypatch.chdir(REPO)
+    text = _table(capsys, str(tmp_path), "--published")
+    header = text.splitlines()[0]
+    assert "measured here (PyBullet) Corner 100" in header
+    assert "published (BiFold paper, SoftGym) Corner 1000" in header
+    groups = _rows(text)
+    columns = [c.strip() for c in header.strip("|").split("|")]
+    published = columns.index("published (BiFold paper, SoftGym) Triangle 1000")
+    si = {row[0]: row for row in groups["Seen instructions"]}
+    assert si["Deng et al."][published] == "<ins>92.0</ins>"  # the paper's own emphasis
+    assert si["BiFold"][1] == "?"  # a paper method we did not run: missing here
+    usi = {row[0]: row for row in groups["Unseen instructions"]}
+    assert usi["Foldsformer"][published] == "--"
+
+
+def test_table4_layout(tmp_path: Path, capsys, monkeypatch) -> None:
+    _run(tmp_path, "bifold", "corner", {"si": _episodes(9, 10)}, demos=1000)
+    _run(tmp_path, "bifold", "half", {"si": _episodes(9, 10)}, demos=100)  # not Table IV
+    monkeypatch.chdir(REPO)
+    text = _table(capsys, str(tmp_path), "--layout", "table4", "--published")
+    header = [c.strip() for c in text.splitlines()[0].strip("|").split("|")]
+    assert header[1:6] == [f"measured here (PyBullet) {t}" for t in
+                           ("Corner", "Triangle", "Half", "T-shirt", "Trousers")]
+    si = {row[0]: row for row in _rows(text)["Seen instructions"]}
+    assert si["BiFold"][1].startswith("**90.0**") and si["BiFold"][3] == "?"
+    assert "Cross-attention" in si and "<ins>" not in text  # the paper's Table IV: bold only
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["--rate", "speed"], "valid rates: success_rate, method_step_success_rate, "
+                          "episode_success_rate"),
+    (["--format", "html"], "valid formats: markdown, latex, csv"),
+    (["--layout", "table9"], "valid layouts: table1, table4"),
+    (["--ci", "normal"], "valid intervals: wilson, bootstrap"),
+])
+def test_bad_choices_are_one_line(tmp_path: Path, capsys, argv, message) -> None:
+    _run(tmp_path, "oracle", "corner", {"si": _episodes(1, 1)})
+    assert main(["table", str(tmp_path), *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("harness: error: ") and message in err and err.count("\n") == 1
+
+
+def test_out_file(tmp_path: Path, capsys) -> None:
+    _run(tmp_path / "runs", "oracle", "corner", {"si": _episodes(1, 1)})
+    out = tmp_path / "table.tex"
+    assert main(["table", str(tmp_path / "runs"), "--format", "latex", "--out", str(out)]) == 0
+    assert out.read_text().startswith(r"\documentclass{article}")
+
+
+# ---- LaTeX structure ----------------------------------------------------------------------
+
+def check_latex(text: str) -> None:
+    """What pdflatex would trip over, without LaTeX: braces and environments balanced,
+    booktabs rules only, the same number of columns in every row, specials escaped."""
+    depth = 0
+    for match in re.finditer(r"\\[{}]|[{}]", text):
+        token = match.group()
+        depth += {"{": 1, "}": -1}.get(token, 0)
+        assert depth >= 0, f"unbalanced }} at {match.start()}"
+    assert depth == 0
+    stack = []
+    for kind, name in re.findall(r"\\(begin|end)\{([^}]*)\}", text):
+        if kind == "begin":
+            stack.append(name)
+        else:
+            assert stack and stack.pop() == name, f"\\end{{{name}}} does not close"
+    assert not stack
+    assert "\\hline" not in text
+    for rule in ("\\toprule", "\\midrule", "\\bottomrule"):
+        assert rule in text
+    assert "\\usepackage{booktabs}" in text
+    body = text.split("\\toprule", 1)[1].split("\\bottomrule", 1)[0]
+    spec = re.search(r"\\begin\{tabular\}\{([lcr]+)\}", text).group(1)
+    for line in body.splitlines():
+        if not line.endswith("\\\\"):
+            continue
+        cells = re.split(r"(?<!\\)&", line[:-2])
+        width = sum(int(m.group(1)) if (m := re.match(r"\s*\\multicolumn\{(\d+)\}", c))
+                    else 1 for c in cells)
+        assert width == len(spec), f"{width} columns, not {len(spec)}: {line}"
+    flat = text.replace("\\\\", "").replace(" & ", " ")
+    for special in "_#&$":
+        assert not re.search(rf"(?<!\\){re.escape(special)}", flat), special
+    assert not re.search(r"(?<!\\)%(?!$)", flat, re.MULTILINE), "%"  # a line-end % is a comment
+
+
+def test_latex_structure_of_floors_table(tmp_path: Path, capsys) -> None:
+    for task in TASKS:
+        for method, ok in (("oracle", 10), ("noop", 3), ("random", 1)):
+            _run(tmp_path, method, task, dict.fromkeys(SPLITS, _episodes(ok, 10, steps=2)))
+    _run(tmp_path, "my_method", "corner", {"si": _episodes(7, 10)}, demos=100)
+    for extra in ([], ["--ci"], ["--ci", "wilson"], ["--floors"],
+                  ["--compare", "oracle", "noop"], ["--published"], ["--layout", "table4"]):
+        check_latex(_table(capsys, str(tmp_path), "--format", "latex", "--floors", *extra))
+    text = _table(capsys, str(tmp_path), "--format", "latex")
+    assert r"my\_method" in text
+
+
+def test_latex_structure_of_committed_results(capsys, monkeypatch) -> None:
+    summaries = sorted((REPO / "results").rglob("summary.json"))
+    if not summaries:
+        pytest.skip("no committed summaries under results/ yet (results/make_runs.sh)")
+    monkeypatch.chdir(REPO)
+    check_latex(_table(capsys, "--format", "latex", "--floors", "--ci", "wilson"))
+
+
+def test_latex_checker_catches_errors() -> None:
+    table = Table("c_1", "m", (Column(("a",)),), (RowGroup("g", (Row("r", (Cell(value=1.0),)),)),))
+    good = render_latex(table)
+    check_latex(good)
+    for bad in (good.replace("\\bottomrule", "\\hline"), good.replace("r &", "r & 1 &"),
+                good.replace("c\\_1", "c_1"), good.replace("\\end{tabular}", "")):
+        with pytest.raises(AssertionError):
+            check_latex(bad)
+
+
+# ---- the README's table -------------------------------------------------------------------
+
+def test_readme_table_is_what_the_command_prints(capsys, monkeypatch) -> None:
+    expected = [REPO / "results" / "runs" / f"{m}-{t}-default" / "summary.json"
+                for m in ("oracle", "noop", "random") for t in TASKS]
+    missing = [p for p in expected if not p.is_file()]
+    if missing:
+        pytest.skip(f"{len(missing)} committed summaries are not there yet, e.g. "
+                    f"{missing[0].relative_to(REPO)} (results/make_runs.sh)")
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    assert README_BEGIN in readme and README_END in readme
+    block = readme.split(README_BEGIN, 1)[1].split(README_END, 1)[0].strip("\n")
+    monkeypatch.chdir(REPO)
+    assert block == _table(capsys, "--format", "markdown", "--floors").rstrip("\n")
