@@ -10,6 +10,8 @@ import csv
 import io
 import json
 import re
+import shutil
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -337,6 +339,23 @@ def test_latex_structure_of_floors_table(tmp_path: Path, capsys) -> None:
         check_latex(_table(capsys, str(tmp_path), "--format", "latex", "--floors", *extra))
     text = _table(capsys, str(tmp_path), "--format", "latex")
     assert r"my\_method" in text
+
+
+def test_latex_compiles_with_pdflatex(tmp_path: Path, capsys) -> None:
+    """The real check where pdflatex is installed (texlive-latex-base and -recommended)."""
+    pdflatex = shutil.which("pdflatex")
+    if pdflatex is None:
+        pytest.skip("pdflatex is not installed; the structural check stands in for it")
+    for method, ok in (("oracle", 10), ("noop", 3), ("random", 1)):
+        _run(tmp_path / "runs", method, "tshirt", dict.fromkeys(SPLITS, _episodes(ok, 10)))
+    _run(tmp_path / "runs", "foldsformer", "corner", {"si": _episodes(7, 10)}, demos=100)
+    tex = tmp_path / "table.tex"
+    tex.write_text(_table(capsys, str(tmp_path / "runs"), "--format", "latex", "--floors",
+                          "--ci", "wilson", "--compare", "oracle", "noop"))
+    done = subprocess.run([pdflatex, "-interaction=nonstopmode", "-halt-on-error", tex.name],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stdout[-2000:]
+    assert (tmp_path / "table.pdf").stat().st_size > 0
 
 
 def test_latex_structure_of_committed_results(capsys, monkeypatch) -> None:
