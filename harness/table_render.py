@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import csv
 import io
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
 VALUE, MISSING, NOT_APPLICABLE, BLANK = "value", "missing", "not_applicable", "blank"
@@ -160,18 +160,37 @@ def latex_escape(text: str) -> str:
     return "".join(_LATEX_SPECIAL.get(ch, ch) for ch in text)
 
 
-def _latex_cell(cell: Cell, decimals: int) -> str:
-    text = latex_escape(_plain(cell, decimals))
+@dataclass(frozen=True)
+class _Markup:
+    """How one output format spells a cell's parts (format strings over `{}`)."""
+
+    escape: Callable[[str], str]
+    best: str
+    second: str
+    interval: str
+    marker: str
+
+
+def _marked_cell(cell: Cell, decimals: int, markup: _Markup) -> str:
+    text = markup.escape(_plain(cell, decimals))
     if cell.emphasis == "best":
-        text = rf"\textbf{{{text}}}"
+        text = markup.best.format(text)
     elif cell.emphasis == "second":
-        text = rf"\underline{{{text}}}"
+        text = markup.second.format(text)
     interval = _interval(cell, decimals)
     if interval is not None:
-        text += rf"\,{{\scriptsize {interval}}}"
+        text += markup.interval.format(interval)
     if cell.marker:
-        text += rf"\textsuperscript{{{latex_escape(cell.marker)}}}"
+        text += markup.marker.format(markup.escape(cell.marker))
     return text
+
+
+_LATEX = _Markup(escape=latex_escape, best=r"\textbf{{{}}}", second=r"\underline{{{}}}",
+                 interval=r"\,{{\scriptsize {}}}", marker=r"\textsuperscript{{{}}}")
+
+
+def _latex_cell(cell: Cell, decimals: int) -> str:
+    return _marked_cell(cell, decimals, _LATEX)
 
 
 def render_latex(table: Table, document: bool = True) -> str:
@@ -225,18 +244,12 @@ def _markdown_escape(text: str) -> str:
     return text.replace("|", r"\|")
 
 
+_MARKDOWN = _Markup(escape=_markdown_escape, best="**{}**", second="<ins>{}</ins>",
+                    interval=" {}", marker="<sup>{}</sup>")
+
+
 def _markdown_cell(cell: Cell, decimals: int) -> str:
-    text = _markdown_escape(_plain(cell, decimals))
-    if cell.emphasis == "best":
-        text = f"**{text}**"
-    elif cell.emphasis == "second":
-        text = f"<ins>{text}</ins>"
-    interval = _interval(cell, decimals)
-    if interval is not None:
-        text += f" {interval}"
-    if cell.marker:
-        text += f"<sup>{cell.marker}</sup>"
-    return text
+    return _marked_cell(cell, decimals, _MARKDOWN)
 
 
 def render_markdown(table: Table) -> str:

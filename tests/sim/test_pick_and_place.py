@@ -6,18 +6,7 @@ import pytest
 from harness.sim.errors import EmptyGraspError
 from harness.sim.protocol import ClothSim, GripperMove, PickPlaceParams
 from harness.sim.pybullet_backend import PyBulletClothSim
-from harness.sim.reference_episodes import SIDE, keypoint, square, tiny
-
-
-@pytest.fixture(scope="module")
-def settled():
-    """(mesh, settled positions) of the tiny square, computed once."""
-    config = tiny()
-    mesh = square(config)
-    with PyBulletClothSim(config) as sim:
-        sim.load_cloth(mesh)
-        sim.settle()
-        return mesh, sim.positions()
+from harness.sim.reference_episodes import SIDE, keypoint, tiny
 
 
 @pytest.fixture

@@ -6,7 +6,7 @@ import pytest
 from harness.sim.config import PICK_PLACE_STYLES, get_preset
 from harness.sim.protocol import GripperMove, PickPlaceParams
 from harness.sim.pybullet_backend import PyBulletClothSim
-from harness.sim.reference_episodes import SIDE, keypoint, square, tiny
+from harness.sim.reference_episodes import SIDE, keypoint, tiny
 from harness.sim.trajectory import lift_move_lower_path
 
 
@@ -30,19 +30,9 @@ def test_lift_move_lower_path_goes_up_across_and_down():
     assert path.angle_at(0.5) == 0.0
 
 
-@pytest.fixture(scope="module")
-def flat():
-    config = tiny()
-    mesh = square(config)
-    with PyBulletClothSim(config) as sim:
-        sim.load_cloth(mesh)
-        sim.settle()
-        return mesh, sim.positions()
-
-
 @pytest.mark.parametrize("style", PICK_PLACE_STYLES)
-def test_each_style_lands_the_corner_and_leaves_far_cloth(flat, style):
-    mesh, x0 = flat
+def test_each_style_lands_the_corner_and_leaves_far_cloth(settled, style):
+    mesh, x0 = settled
     config = tiny().replace(pick_place_style=style)
     pick = keypoint(mesh, x0, "bottom_right")
     place = pick + np.array([-0.12, 0.10, 0.0])
@@ -60,8 +50,8 @@ def test_each_style_lands_the_corner_and_leaves_far_cloth(flat, style):
     assert np.linalg.norm(x[far] - x0[far], axis=1).max() < 0.015
 
 
-def test_deng_picker_takes_the_nearest_vertex_within_reach_only(flat):
-    mesh, x0 = flat
+def test_deng_picker_takes_the_nearest_vertex_within_reach_only(settled):
+    mesh, x0 = settled
     config = tiny().replace(pick_place_style="deng")
     with PyBulletClothSim(config) as sim:
         sim.load_cloth(mesh.with_vertices(x0))
