@@ -57,33 +57,6 @@ def summary_row(summary: dict, rate: str = DEFAULT_RATE) -> str:
     return "| " + " | ".join(cells) + " |"
 
 
-def markdown_table(summaries: list[dict], rate: str = DEFAULT_RATE) -> str:
-    """Rows of method x task, one column per split, each cell `rate (method-step rate)`.
-
-    The method-step rate sits beside the paper's all-step rate because the two differ most
-    where the oracle performs many of the steps (ut), which is where readers misread them.
-    """
-    validate_rate(rate)
-    splits = list(dict.fromkeys(s for summary in summaries for s in summary["splits"]))
-    head = ["method", "task", *(SPLIT_TITLES.get(s, s) for s in splits)]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for summary in summaries:
-        cells = [summary["method"], summary["task"]]
-        for split in splits:
-            stats = summary["splits"].get(split)
-            if stats is None:
-                cells.append("")
-                continue
-            cells.append(f"{_percent(stats[rate])} ({_percent(stats['method_step_success_rate'])})")
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
-
-
-# ---- the paper's layouts (`harness table`) ------------------------------------------------
-# Table I ("Unimanual simulation results") and Table IV ("Ablations") of the BiFold paper
-# (results/README.md, "Provenance of published-results.json"), built as a generic
-# harness.table_render.Table so the same renderers serve every layout.
-
 LAYOUTS = ("table1", "table4")
 SPLIT_ORDER = ("si", "usi", "ut")
 SPLIT_GROUP_TITLES = {"si": "Seen instructions", "usi": "Unseen instructions",
