@@ -26,6 +26,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from harness.camera import Camera
+from harness.counts import require_positive
 from harness.data import (
     DatasetWriter,
     DemoDataset,
@@ -61,10 +62,7 @@ class DemoConfig:
     progress: bool = True
 
     def __post_init__(self) -> None:
-        if self.episodes < 1:
-            raise ValueError(f"--episodes must be at least 1, got {self.episodes}")
-        if self.workers < 1:
-            raise ValueError(f"--workers must be at least 1, got {self.workers}")
+        require_positive(episodes=self.episodes, workers=self.workers)
 
     def parameters(self) -> dict:
         return {"demo_format": DEMO_FORMAT, "task": self.task,

@@ -20,6 +20,7 @@ from tqdm import tqdm
 import harness
 from harness.atomic_files import atomic_write
 from harness.camera import Camera
+from harness.counts import require_positive
 from harness.episode_servers import run_episodes
 from harness.episodes import RolloutResult, RolloutSpec, rollout
 from harness.jsonvalues import parameters_digest
@@ -80,10 +81,7 @@ class EvalConfig:
     fail_fast: bool = False  # stop at the first method error, with its traceback
 
     def __post_init__(self) -> None:
-        if self.episodes < 1:
-            raise ValueError(f"--episodes must be at least 1, got {self.episodes}")
-        if self.workers < 1:
-            raise ValueError(f"--workers must be at least 1, got {self.workers}")
+        require_positive(episodes=self.episodes, workers=self.workers)
 
     def run_id(self) -> str:
         """Digest of `identity()`, stamped on every record this run appends."""
