@@ -1,0 +1,12 @@
+"""BiFold (Barbany et al.): language-conditioned pick-and-place heatmaps from SigLIP tokens.
+
+    method       the light `Method` classes and their typed config (no torch at import:
+                 `harness list` loads the entry point)
+    config       BiFoldConfig and the tiny / small / paper presets
+    towers       loading the image and text encoders (HF id or local dir, or from
+                 scratch), LoRA, the cached frozen-text path
+    model        the fusion transformer over [text, context, current image] tokens
+    decoder      the 1x1-convolution heatmap decoders
+    training     loss, the shared trainer, checkpoints
+    policy       acting: argmax, pick snapped to the cloth mask
+"""

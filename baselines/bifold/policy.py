@@ -1,0 +1,78 @@
+"""Acting with a BiFold network: argmax of the sigmoid heatmaps, the pick snapped to the
+cloth mask (baselines/common/heatmaps.py `argmax_pixels`), the place unconstrained."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from baselines.common.checkpoint import save_checkpoint
+from baselines.common.heatmaps import argmax_pixels
+from harness.methods.base import Policy
+from harness.types import Action, Observation
+
+POLICY_DIR = "policy"
+
+
+def observation_inputs(observation: Observation, context_frames: int
+                       ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """(rgb (1,3,H,W), context_rgb (1,C,3,H,W), context_valid (1,C)) laid out as
+    baselines/common/data.py lays out a training sample: slots padded at the oldest end,
+    the most recent keyframe last."""
+    h, w = observation.rgb.shape[:2]
+    frames = list(observation.context)[-context_frames:] if context_frames else []
+    pad = context_frames - len(frames)
+    rgb = torch.from_numpy(np.ascontiguousarray(observation.rgb.transpose(2, 0, 1)))[None]
+    ctx = torch.zeros(1, context_frames, 3, h, w, dtype=torch.uint8)
+    for i, frame in enumerate(frames):
+        ctx[0, pad + i] = torch.from_numpy(np.ascontiguousarray(frame.rgb.transpose(2, 0, 1)))
+    valid = (torch.arange(context_frames) >= pad)[None]
+    return rgb, ctx, valid
+
+
+class BiFoldPolicy(Policy):
+    """One network for every episode of a run (`Method.batched`), stateless."""
+
+    def __init__(self, model: torch.nn.Module, config: dict[str, Any], data_digest: str = "",
+                 epoch: int = 0) -> None:
+        self.model = model.eval()
+        self.config = config
+        self.data_digest = data_digest
+        self.epoch = epoch
+
+    def logits(self, observation: Observation) -> torch.Tensor:
+        """(2, H, W) logits (pick, place) for one observation: the argmax is taken on
+        these, not on the sigmoid, whose float32 values tie at 1.0 once saturated."""
+        rgb, ctx, valid = observation_inputs(observation, self.model.context_frames)
+        device = next(self.model.parameters()).device
+        with torch.no_grad():
+            logits = self.model(rgb.to(device), [observation.instruction], ctx.to(device),
+                                valid.to(device))
+        return logits[0].float().cpu()
+
+    def heatmaps(self, observation: Observation) -> torch.Tensor:
+        """(2, H, W) sigmoid heatmaps (pick, place) for one observation."""
+        return torch.sigmoid(self.logits(observation))
+
+    def act(self, observation: Observation) -> Action:
+        return self.act_batch([observation])[0]
+
+    def act_batch(self, observations: list[Observation]) -> list[Action]:
+        # One forward pass per observation: floating-point sums may differ with the batch
+        # size, and actions must not depend on which episodes share a batch.
+        maps = torch.stack([self.logits(o) for o in observations])
+        masks = torch.from_numpy(np.stack([np.asarray(o.mask, bool) for o in observations]))
+        picks = argmax_pixels(maps[:, 0], masks)
+        places = argmax_pixels(maps[:, 1])
+        return [Action.single(tuple(map(float, p)), tuple(map(float, q)))
+                for p, q in zip(picks, places, strict=True)]
+
+    def save(self, directory: str | Path) -> None:
+        save_checkpoint(Path(directory) / POLICY_DIR, self.config, self.model,
+                        epoch=self.epoch, data_digest=self.data_digest)
+
+    def describe(self) -> dict[str, Any]:
+        return {"policy": "bifold", "config": self.config}

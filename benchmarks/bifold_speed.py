@@ -1,0 +1,159 @@
+"""BiFold's cost: act() latency and training samples per second, per preset.
+
+    python benchmarks/bifold_speed.py                        # tiny and small, on the CPU
+    python benchmarks/bifold_speed.py --preset small --steps 10
+    python benchmarks/bifold_speed.py --preset paper --device cuda   # the GPU check
+
+Batches are synthetic (random images, real instructions): a step's cost does not depend on
+the pixels, and no demonstrations are needed. Context slots are filled as a training set
+fills them: a sample at episode step k has min(k, H) keyframes, and the benchmark cycles k
+over 0..3 (mean 1.5 filled slots, about what the five tasks give), besides timing the
+no-context variant. The `paper` preset wants SigLIP base weights from the Hugging Face hub;
+where they cannot be downloaded (`--scratch`, or automatically when loading fails) the same
+architecture is built from SigLIP base's config with random weights, which costs the same.
+
+The training-time estimate multiplies by the samples of `harness run --task all --demos
+100` (--samples, default 1,600) and the preset's epochs, plus the validation passes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import replace
+
+import numpy as np
+import torch
+
+from baselines.bifold.config import MINILM, PRESETS, BiFoldConfig
+from baselines.bifold.model import count_parameters
+from baselines.bifold.policy import BiFoldPolicy
+from baselines.bifold.training import build_model, loss_function
+from harness.camera import Camera
+from harness.types import Keyframe, Observation
+
+INSTRUCTIONS = ["Fold the top left corner to the centre.", "Fold the cloth in half, left to "
+                "right.", "Bring the right sleeve onto the body.", "Fold the left leg over."]
+
+
+def scratch(config: BiFoldConfig) -> BiFoldConfig:
+    """The preset with its SigLIP towers built from configs (no download). The paper's
+    text tower becomes a random SigLIP base text tower with the bundled MiniLM's
+    tokenizer (its ids fit SigLIP's 32,000-token vocabulary)."""
+    changes: dict = {}
+    if config.vision_model:
+        changes["vision_model"] = ""
+    if config.text_model and config.text_model != MINILM:
+        changes.update(text_model="", text_tokenizer=MINILM)
+    return replace(config, **changes)
+
+
+def batch(size: int, context: int, image: int, rng: np.random.Generator) -> dict:
+    filled = [min(i % 4, context) for i in range(size)]
+    valid = torch.tensor([[s >= context - f for s in range(context)] for f in filled],
+                         dtype=torch.bool).reshape(size, context)
+    pick = rng.uniform(40, image - 40, size=(size, 2, 2)).astype(np.float32)
+    return {"rgb": torch.from_numpy(rng.integers(0, 255, (size, 3, image, image), np.uint8)),
+            "context_rgb": torch.from_numpy(
+                rng.integers(0, 255, (size, context, 3, image, image), np.uint8)),
+            "context_valid": valid,
+            "instruction": [INSTRUCTIONS[i % len(INSTRUCTIONS)] for i in range(size)],
+            "pick_px": torch.from_numpy(pick), "place_px": torch.from_numpy(pick[:, ::-1].copy())}
+
+
+def observation(context: int, image: int, rng: np.random.Generator) -> Observation:
+    rgb = rng.integers(0, 255, (image, image, 3), np.uint8)
+    mask = np.zeros((image, image), bool)
+    mask[image // 4: 3 * image // 4, image // 4: 3 * image // 4] = True
+    depth = np.ones((image, image), np.float32)
+    frames = tuple(Keyframe(rgb, depth, mask, INSTRUCTIONS[0]) for _ in range(context))
+    return Observation(rgb=rgb, depth=depth, mask=mask, camera=Camera(),
+                       instruction=INSTRUCTIONS[0], task="corner", step_index=context,
+                       context=frames)
+
+
+def time_training(config: BiFoldConfig, context: int, device: torch.device, steps: int,
+                  image: int) -> float:
+    """Seconds per training sample (forward, backward, Adam step), after one warm-up."""
+    model = build_model(config, context, 0).to(device).train()
+    optimizer = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=0.0)
+    loss_fn = loss_function(config)
+    rng = np.random.default_rng(0)
+    batches = [batch(config.batch_size, context, image, rng) for _ in range(min(steps, 4))]
+    elapsed = 0.0
+    for i in range(steps + 1):
+        b = {k: v.to(device) if isinstance(v, torch.Tensor) else v
+             for k, v in batches[i % len(batches)].items()}
+        _sync(device)
+        start = time.perf_counter()
+        loss = loss_fn(model, b)
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+        _sync(device)
+        if i:  # the first step builds caches (text, allocator): not counted
+            elapsed += time.perf_counter() - start
+    return elapsed / (steps * config.batch_size)
+
+
+def time_acting(config: BiFoldConfig, context: int, device: torch.device, calls: int,
+                image: int) -> float:
+    """Seconds per act() with a full context, after one warm-up call."""
+    policy = BiFoldPolicy(build_model(config, context, 0).to(device), {})
+    obs = observation(context, image, np.random.default_rng(1))
+    policy.act(obs)
+    start = time.perf_counter()
+    for _ in range(calls):
+        policy.act(obs)
+    return (time.perf_counter() - start) / calls
+
+
+def _sync(device: torch.device) -> None:
+    if device.type == "cuda":
+        torch.cuda.synchronize()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--preset", action="append", choices=sorted(PRESETS),
+                        help="repeatable (default: tiny and small)")
+    parser.add_argument("--device", default="cpu", choices=("cpu", "cuda"))
+    parser.add_argument("--steps", type=int, default=6, help="timed training steps")
+    parser.add_argument("--calls", type=int, default=5, help="timed act() calls")
+    parser.add_argument("--samples", type=int, default=1600,
+                        help="training samples of the full run (for the estimate)")
+    parser.add_argument("--scratch", action="store_true",
+                        help="build SigLIP towers from configs instead of downloading")
+    parser.add_argument("--image", type=int, default=224, help="observation size (px)")
+    parser.add_argument("--threads", type=int, default=0, help="torch CPU threads (0: as is)")
+    args = parser.parse_args()
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    device = torch.device(args.device)
+    print(f"torch {torch.__version__}, device {device}, {torch.get_num_threads()} threads")
+    for name in args.preset or ["tiny", "small"]:
+        config = scratch(PRESETS[name]) if args.scratch else PRESETS[name]
+        try:
+            build_model(config, 0, 0)
+        except OSError as err:  # no network / no cached weights: the same architecture
+            print(f"{name}: cannot load pretrained towers ({str(err).splitlines()[0]}); "
+                  "building them from scratch")
+            config = scratch(config)
+        trainable, total = count_parameters(build_model(config, 3, 0))
+        print(f"{name}: {trainable / 1e6:.2f}M trainable of {total / 1e6:.2f}M parameters, "
+              f"batch {config.batch_size}, {config.epochs} epochs")
+        per_sample = {}
+        for context in (3, 0):
+            per_sample[context] = time_training(config, context, device, args.steps,
+                                                args.image)
+            act = time_acting(config, context, device, args.calls, args.image)
+            variant = "bifold" if context else "bifold_no_context"
+            # validation (5% of episodes) costs about a third of a training sample each
+            minutes = per_sample[context] * args.samples * config.epochs * 1.02 / 60
+            print(f"  {variant:18s} train {per_sample[context] * 1e3:7.1f} ms/sample "
+                  f"({1 / per_sample[context]:6.1f} samples/s)   act {act * 1e3:7.1f} ms   "
+                  f"est. {args.samples} samples x {config.epochs} epochs: {minutes:6.1f} min")
+
+
+if __name__ == "__main__":
+    main()
