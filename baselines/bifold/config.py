@@ -71,9 +71,12 @@ class BiFoldConfig:
 # tower is the SigLIP vision architecture, smaller, trained whole from random weights (LoRA
 # adapts pretrained weights; on random ones it would only cripple a random network); the
 # text tower is the real pretrained MiniLM, frozen, whose outputs are cached per
-# instruction; the context frames pass the tower without gradient; the fusion is shallower.
+# instruction; the context frames pass the tower without gradient; the fusion is shallower;
+# the tower sees the 224 px observation resized to 160 px (a 10 x 10 patch grid instead of
+# 14 x 14: half the tokens, and the fusion's cost grows with their square), and the heatmaps
+# are resized back to 224. Measured: benchmarks/bifold_speed.py.
 SMALL_VISION = {"hidden_size": 192, "num_hidden_layers": 4, "num_attention_heads": 3,
-                "intermediate_size": 768, "image_size": 224, "patch_size": 16,
+                "intermediate_size": 768, "image_size": 160, "patch_size": 16,
                 "vision_use_head": False}
 
 PRESETS: dict[str, BiFoldConfig] = {
@@ -87,6 +90,6 @@ PRESETS: dict[str, BiFoldConfig] = {
     "small": BiFoldConfig(vision_model="", vision_config=SMALL_VISION, vision_train="full",
                           text_model=MINILM, text_train="frozen", text_max_length=24,
                           context_grad=False, fusion_layers=2, fusion_heads=8,
-                          fusion_dropout=0.0, epochs=12, batch_size=8, lr=3e-4),
+                          fusion_dropout=0.0, epochs=20, batch_size=8, lr=3e-4),
     "paper": BiFoldConfig(),
 }
