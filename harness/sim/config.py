@@ -75,8 +75,16 @@ class SimConfig:
     settle_check_steps: int = 8  # read positions every this many steps
     settle_max_seconds: float = 1.0  # cap after a pick-and-place
     initial_settle_max_seconds: float = 2.0  # cap for the first settle after load_cloth
-    # divergence detection (checked every `divergence_check_steps` steps and on every read)
-    divergence_check_steps: int = 8
+    # divergence detection, after every step and on every read. A step that moves a few
+    # vertices faster than max_vertex_speed is a self-collision contact glitch and is
+    # repaired (pybullet_backend.py `_step`); more than max_step_repairs of them in one
+    # action raise SimulationDiverged ("glitch"), and more than max_thrown_fraction of the
+    # vertices at once is a real instability ("speed"); max_step_repairs 0 turns the guard
+    # off. Without it `random` diverged in 19 of 250 episodes (benchmarks/
+    # random_divergence.py, results/README.md).
+    max_vertex_speed: float = 4.8  # m/s (1 cm a step at dt 1/480)
+    max_thrown_fraction: float = 0.5
+    max_step_repairs: int = 400
     max_edge_stretch: float = 4.0  # edge length / rest length
     workspace_half_extent: float = 1.5  # |x|, |y| bound in metres
     workspace_min_z: float = -0.05

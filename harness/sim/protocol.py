@@ -42,6 +42,7 @@ class PickPlaceReport:
     settle_steps: int
     settled: bool  # False when settling stopped at its cap before the cloth was still
     slipped: bool = False  # the cloth slipped out of the hand before the place point
+    repaired_steps: int = 0  # physics steps undone as contact glitches (pybullet_backend.py)
 
     @property
     def empty_grasp(self) -> bool:

@@ -11,7 +11,14 @@ Why it is built this way (measured on PyBullet 3.2.7, see docs/simulator.md and 
   down (Deng et al.'s picker), in the "arc" style it holds a patch and follows a
   half-ellipse arc, turning the patch over (config.py, trajectory.py);
 - settling is adaptive (stop once the fastest vertex stays slow for a short window) and
-  capped, and every few steps the state is checked for divergence.
+  capped;
+- every step is read back and guarded: PyBullet's self-collision response now and then
+  throws one vertex 2 cm to 0.9 m in a single step while its springs are relaxed (a contact
+  glitch, not a spring instability: it vanishes with self-collision off). Such a step is
+  repaired (the thrown vertices put back, velocities zeroed) and counted in the report;
+  more than `max_step_repairs` in one action, many vertices thrown at once (a real
+  instability), or any other unphysical state raises
+  SimulationDiverged (benchmarks/random_divergence.py, docs/simulator.md).
 
 Episodes in one process are not bitwise reproducible in PyBullet (docs/simulator.md); run each
 episode through `harness.sim.isolation` where determinism matters.
@@ -61,7 +68,8 @@ class PyBulletClothSim:
         self._cloth: int | None = None
         self._edges = np.zeros((0, 2), dtype=np.int64)
         self._rest_lengths = np.zeros(0)
-        self._steps_since_check = 0
+        self._last_x: np.ndarray | None = None  # positions after the last step (the guard's)
+        self._repairs = 0  # glitch steps undone since the last reset_repairs()
         self._build_world()
 
     # ------------------------------------------------------------------ world
@@ -109,6 +117,7 @@ class PyBulletClothSim:
         self._call(p.changeVisualShape, self._cloth, -1, textureUniqueId=tex,
                    rgbaColor=[1, 1, 1, 1])
         self._mesh = mesh
+        self._last_x = None
         self._edges = mesh.edges()
         v = mesh.vertices
         self._rest_lengths = np.linalg.norm(v[self._edges[:, 0]] - v[self._edges[:, 1]], axis=1)
@@ -131,8 +140,9 @@ class PyBulletClothSim:
                               flags=p.MESH_DATA_SIMULATION_MESH)
         return np.asarray(verts, dtype=np.float64)
 
-    def _check(self, x: np.ndarray) -> None:
-        """Raise SimulationDiverged when the state is no longer physical."""
+    def _check(self, x: np.ndarray, stretch: bool = True) -> None:
+        """Raise SimulationDiverged when the state is no longer physical (`stretch=False`:
+        the edge-stretch limit is the caller's, as in a move, where it means a slip)."""
         cfg = self.config
         if not np.all(np.isfinite(x)):
             bad = int(np.count_nonzero(~np.isfinite(x).all(axis=1)))
@@ -144,13 +154,24 @@ class PyBulletClothSim:
             raise SimulationDiverged(
                 "workspace", f"{int(out.sum())} vertices outside the workspace, e.g. vertex "
                 f"{i} at {np.round(x[i], 3).tolist()}")
-        if len(self._edges):
+        if stretch and len(self._edges):
             ratio = self._stretch(x)
             j = int(np.argmax(ratio))
             if ratio[j] > cfg.max_edge_stretch:
                 raise SimulationDiverged(
                     "stretch", f"edge {self._edges[j].tolist()} stretched {ratio[j]:.1f}x its "
                     f"rest length (limit {cfg.max_edge_stretch})")
+
+    def _neighbour_shift(self, step: np.ndarray, thrown: np.ndarray) -> np.ndarray:
+        """Per vertex, the mean step of its mesh neighbours that were not thrown (0 if none)."""
+        a, b = self._edges[:, 0], self._edges[:, 1]
+        total = np.zeros_like(step)
+        count = np.zeros(len(step))
+        for src, dst in ((a, b), (b, a)):
+            ok = ~thrown[src]
+            np.add.at(total, dst[ok], step[src[ok]])
+            np.add.at(count, dst[ok], 1.0)
+        return total / np.maximum(count, 1.0)[:, None]
 
     def _stretch(self, x: np.ndarray) -> np.ndarray:
         """Each edge's length over its rest length."""
@@ -178,14 +199,46 @@ class PyBulletClothSim:
                              f"({self.mesh.num_vertices}, 3)")
         self._check(x)
         self._call(p.resetMeshData, self._cloth, vertices=x.tolist())
+        self._last_x = None
 
     # --------------------------------------------------------------- stepping
-    def _step(self) -> None:
+    def _step(self, check_stretch: bool = True) -> np.ndarray:
+        """One physics step, guarded against contact glitches; returns the new positions.
+
+        A step in which a few vertices move faster than `max_vertex_speed` (4.8 m/s: 1 cm a
+        step at dt 1/480, more than twice anything a 0.3 m/s gripper and gravity produce)
+        is repaired: a thrown vertex goes back to where it was, moved by the mean
+        step of its unthrown neighbours (pinning it there would stretch its springs when the
+        glitch repeats), the others keep the step, and every velocity is zeroed (PyBullet
+        keeps node velocities through resetMeshData, so a thrown vertex would fly on).
+        Undoing the whole step instead replays the same contact and glitches again at once.
+        """
+        cfg = self.config
+        before = self._last_x if self._last_x is not None else self._raw_positions()
         self._call(p.stepSimulation)
-        self._steps_since_check += 1
-        if self._steps_since_check >= self.config.divergence_check_steps:
-            self._steps_since_check = 0
-            self._check(self._raw_positions())
+        x = self._raw_positions()
+        if len(x) == len(before) and cfg.max_step_repairs > 0:
+            limit = cfg.max_vertex_speed * cfg.timestep
+            with np.errstate(invalid="ignore"):
+                thrown = ~(np.linalg.norm(x - before, axis=1) <= limit)
+            if thrown.sum() > cfg.max_thrown_fraction * len(x):  # not a local glitch
+                raise SimulationDiverged(
+                    "speed", f"{int(thrown.sum())} of {len(x)} vertices moved faster than "
+                    f"{cfg.max_vertex_speed} m/s in one step: the cloth is unstable")
+            if thrown.any():
+                self._repairs += 1
+                if self._repairs > cfg.max_step_repairs:
+                    raise SimulationDiverged(
+                        "glitch", f"{self._repairs} steps threw a vertex faster than "
+                        f"{cfg.max_vertex_speed} m/s in one action (limit "
+                        f"{cfg.max_step_repairs})")
+                shift = self._neighbour_shift(x - before, thrown)
+                x = np.where(thrown[:, None], before + shift, x)
+                self._call(p.resetMeshData, self._cloth, vertices=x.tolist())
+                self._call(p.resetBaseVelocity, self._cloth, [0, 0, 0], [0, 0, 0])
+        self._check(x, stretch=check_stretch)
+        self._last_x = x
+        return x
 
     def _settle(self, max_seconds: float) -> tuple[int, bool]:
         """Step until the fastest vertex stays below `settle_speed` for a window."""
@@ -197,9 +250,8 @@ class PyBulletClothSim:
         steps, quiet = 0, 0
         while steps < cap:
             for _ in range(every):
-                self._step()
+                x = self._step()
             steps += every
-            x = self.positions()
             speed = float(np.linalg.norm(x - prev, axis=1).max()) / (every * cfg.timestep)
             prev = x
             quiet = quiet + 1 if speed < cfg.settle_speed else 0
@@ -279,6 +331,7 @@ class PyBulletClothSim:
         radius = params.grasp_radius if params.grasp_radius is not None else cfg.grasp_radius
         speed = params.speed if params.speed is not None else cfg.gripper_speed
         x = self.positions()
+        self._repairs = 0
         grasps: list[np.ndarray] = []
         centres: list[np.ndarray] = []
         for move in moves:
@@ -308,7 +361,6 @@ class PyBulletClothSim:
         length = max(path.length for path in paths)
         n_steps = max(1, int(np.ceil(length / speed / cfg.timestep)))
         anchors = []
-        every = max(1, cfg.divergence_check_steps)
         slipped: int | None = None
         try:
             for slot, i in enumerate(active):
@@ -323,9 +375,10 @@ class PyBulletClothSim:
                     quat = p.getQuaternionFromAxisAngle(path.flip_axis.tolist(), turn)
                     self._call(p.resetBasePositionAndOrientation, self._grippers[slot],
                                path.at(s / n_steps).tolist(), quat)
-                self._step()
-                if s % every == 0 and self._max_stretch(self._raw_positions()) > cfg.slip_stretch:
-                    slipped = s  # the cloth slips out of the hand: release here
+                # a held edge past slip_stretch slips out of the hand (released here), also
+                # when one step took it past max_edge_stretch: settling then decides
+                if self._max_stretch(self._step(check_stretch=False)) > cfg.slip_stretch:
+                    slipped = s
                     break
             else:
                 for _ in range(round(cfg.release_hold_seconds / cfg.timestep)):
@@ -339,7 +392,7 @@ class PyBulletClothSim:
         return PickPlaceReport(grasped_vertices=tuple(grasps),
                                move_steps=n_steps if slipped is None else slipped,
                                settle_steps=settle_steps, settled=settled,
-                               slipped=slipped is not None)
+                               slipped=slipped is not None, repaired_steps=self._repairs)
 
     # -------------------------------------------------------------- rendering
     def render(self, camera: Camera) -> RenderedFrame:

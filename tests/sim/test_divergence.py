@@ -13,13 +13,13 @@ from harness.sim.reference_episodes import diverging_episode, square, tiny
 def test_absurd_stiffness_raises_simulation_diverged():
     with pytest.raises(SimulationDiverged) as info:
         diverging_episode()
-    assert info.value.cause in {"nan", "stretch", "workspace"}
+    assert info.value.cause in {"nan", "stretch", "workspace", "speed"}
 
 
 def test_divergence_comes_back_typed_from_an_isolated_process():
     with pytest.raises(SimulationDiverged) as info:
         run_isolated(diverging_episode)
-    assert info.value.cause in {"nan", "stretch", "workspace"} and info.value.detail
+    assert info.value.cause in {"nan", "stretch", "workspace", "speed"} and info.value.detail
 
 
 @pytest.mark.parametrize(("cause", "edit"), [
