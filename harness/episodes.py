@@ -79,6 +79,8 @@ class StepOutcome:
     mask_after: np.ndarray | None = None  # the cloth mask after the step (mask IoU)
     failure: str | None = None  # why the method's action was refused (action_checks)
     failure_detail: str | None = None
+    # physics steps repaired as self-collision glitches (harness/sim/pybullet_backend.py)
+    repaired_steps: int = 0
 
 
 @dataclass(frozen=True)
@@ -220,6 +222,7 @@ def run_episode(spec: RolloutSpec, act_for_method: Callable[[Observation], Reply
                 grasped=int(sum(len(g) for g in report.grasped_vertices)),
                 positions_before=before, positions_after=after,
                 frame=acted_on if spec.keep_frames else None, mask_after=frame.mask,
+                repaired_steps=report.repaired_steps,
             ))
             history.append(Keyframe(acted_on.rgb, acted_on.depth, acted_on.mask,
                                     step.instruction))

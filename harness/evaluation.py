@@ -148,6 +148,7 @@ def score_episode(plan: EpisodePlan, episode: int, result: RolloutResult,
             "error_m": error, "success": error is not None and error < threshold_m,
             "mask_iou": iou,
             "grasped_vertices": None if outcome is None else outcome.grasped,
+            "repaired_steps": None if outcome is None else outcome.repaired_steps,
         })
         if outcome is not None and outcome.failure is not None:  # refused, never executed
             record["steps"][-1].update(success=False, failure=outcome.failure,

@@ -63,6 +63,8 @@ def test_refused_actions_fail_their_steps_and_the_episode_goes_on(tmp_path, shar
                    and s["error_m"] is not None and s["failure_detail"] for s in refused)
         (oracle,) = [s for s in record["steps"] if not s["method_acts"]]
         assert oracle["grasped_vertices"] > 0 and oracle["error_m"] is not None
+        assert all(s["repaired_steps"] == 0 for s in refused)  # never executed
+        assert isinstance(oracle["repaired_steps"], int)  # the step guard's count
     stats = json.loads((out / "summary.json").read_text())["splits"]["si"]
     assert {k: stats[k] for k in ("episodes", "steps", "method_steps",
                                   "method_step_success_rate", "episode_success_rate",

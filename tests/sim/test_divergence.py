@@ -7,6 +7,7 @@ from harness.sim.errors import SimulationDiverged
 from harness.sim.isolation import run_isolated
 from harness.sim.protocol import SimState
 from harness.sim.pybullet_backend import PyBulletClothSim
+from harness.sim.quiet_pybullet import pybullet as p
 from harness.sim.reference_episodes import diverging_episode, square, tiny
 
 
@@ -36,3 +37,36 @@ def test_each_check_names_its_cause(cause, edit):
         with pytest.raises(SimulationDiverged) as info:
             sim.restore_state(SimState(positions=x))
         assert info.value.cause == cause
+
+
+def test_a_thrown_vertex_is_put_back_and_counted():
+    """The step guard (docs/simulator.md, "Contact glitches"): one vertex thrown 0.3 m in a
+    step, as PyBullet's self-collision response sometimes does, goes back beside its
+    neighbours, the repair is counted, and the cloth stays physical."""
+    config = tiny()
+    with PyBulletClothSim(config) as sim:
+        sim.load_cloth(square(config))
+        sim.settle()
+        x = sim.positions()
+        sim._step()  # the guard now holds these positions as the last step's
+        thrown = x.copy()
+        thrown[40] += np.array([0.3, 0.0, -0.2])
+        sim._call(p.resetMeshData, sim._cloth, vertices=thrown.tolist())
+        before = sim._repairs
+        after = sim._step()
+        assert sim._repairs == before + 1
+        assert np.linalg.norm(after[40] - x[40]) < 0.01
+        sim.settle(0.2)
+        assert sim.positions()[:, 2].min() > -0.005
+
+
+def test_a_cloth_thrown_as_a_whole_is_an_instability():
+    config = tiny()
+    with PyBulletClothSim(config) as sim:
+        sim.load_cloth(square(config))
+        sim._step()
+        x = sim.positions() + np.array([0.0, 0.0, 0.2])
+        sim._call(p.resetMeshData, sim._cloth, vertices=x.tolist())
+        with pytest.raises(SimulationDiverged) as info:
+            sim._step()
+        assert info.value.cause == "speed"
