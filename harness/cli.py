@@ -106,13 +106,33 @@ def build_parser() -> argparse.ArgumentParser:
     _eval_args(ev)
     ev.add_argument("--checkpoint", default=None, help="trained policy directory")
 
-    render = sub.add_parser("render", help="a picture of one episode (PNG strip of steps)")
+    render = sub.add_parser("render", help="a picture of one episode: a PNG strip or a GIF "
+                                           "of its steps beside the oracle's")
     _common(render)
-    render.add_argument("--method", default="oracle")
+    render.add_argument("--method", default="oracle", help="method name (see `harness list`)")
     render.add_argument("--split", default="si", help="split of the episode (train, si, usi, ut)")
-    render.add_argument("--checkpoint", default=None)
+    render.add_argument("--checkpoint", default=None, help="trained policy directory")
+    _method_options(render)
     render.add_argument("--size", type=int, default=224, help="image size in pixels")
-    render.add_argument("--out", type=Path, required=True, help="PNG file to write")
+    render.add_argument("--format", default=None,
+                        help="png (a strip of panels) or gif (a frame per step); default: "
+                             "from the --out suffix")
+    render.add_argument("--heatmaps", action="store_true",
+                        help="add each method step's pick and place heatmaps (methods whose "
+                             "policy implements Policy.last_heatmaps)")
+    render.add_argument("--out", type=Path, required=True, help="PNG or GIF file to write")
+
+    chart = sub.add_parser("chart", help="bar chart of success per task and split, one bar "
+                                         "per run, with 95%% intervals")
+    chart.add_argument("paths", nargs="*", type=Path,
+                       help="summary.json files or directories (default: results/)")
+    chart.add_argument("--rate", default=DEFAULT_RATE, help="the rate of every bar "
+                       "(default success_rate, the paper's)")
+    chart.add_argument("--ci", default="bootstrap",
+                       help="error bars: bootstrap (over episodes, from records.jsonl; the "
+                            "default) or wilson (from summary.json alone)")
+    chart.add_argument("--out", type=Path, required=True,
+                       help="image file to write (png; svg or pdf by suffix)")
 
     run = sub.add_parser("run", help="demos (cached) + training + evaluation + table row")
     _common(run)
@@ -279,22 +299,32 @@ def cmd_train(args: argparse.Namespace) -> Path:
 
 
 def cmd_render(args: argparse.Namespace) -> Path:
-    from harness.camera import Camera
-    from harness.episodes import RolloutSpec, rollout
-    from harness.pictures import save_rollout_picture
-    from harness.sim.isolation import run_isolated
-    from tasks import get_task
+    """One episode of --method beside the oracle's reference (harness.render_rollout)."""
+    from harness.pictures import format_of
+    from harness.render_rollout import RenderRequest, render_episode
 
-    plan = get_task(args.task).plan(args.split, args.seed)
-    spec = RolloutSpec(plan=plan, method=args.method, checkpoint=args.checkpoint,
-                       sim_preset=args.preset, camera=Camera(width=args.size, height=args.size),
-                       state_cache=str(args.cache / "states"), keep_frames=True)
-    result = run_isolated(rollout, spec)
-    if not result.ok:
-        print(f"warning: {result.diverged}", file=sys.stderr)
-    path = save_rollout_picture(result, args.out)
-    print(f"picture: {path}")
-    return path
+    if args.checkpoint is not None and (args.method_preset or args.method_config):
+        raise ValueError(f"--method-preset and --method-config configure a method to build; "
+                         f"the checkpoint {args.checkpoint} carries its own config, so drop "
+                         "them")
+    config = {} if args.checkpoint is not None else _method_config(args)
+    rendered = render_episode(RenderRequest(
+        task=args.task, split=args.split, seed=args.seed, out=args.out, method=args.method,
+        checkpoint=args.checkpoint, method_config=config, sim_preset=args.preset,
+        size=args.size, cache_dir=args.cache, fmt=format_of(args.out, args.format),
+        heatmaps=args.heatmaps))
+    runs = {"the oracle reference": rendered.reference, "the episode": rendered.result}
+    for who, run in runs.items():
+        if run.diverged:
+            print(f"warning: {who} diverged: {run.diverged}", file=sys.stderr)
+    if rendered.result.method_error is not None:
+        error = rendered.result.method_error
+        print(f"warning: {args.method} raised {error.type}: {error.message}", file=sys.stderr)
+    if args.heatmaps and not any(s.heatmaps for s in rendered.picture.steps):
+        print(f"warning: {args.method}'s last_heatmaps() gave no heatmaps at any step",
+              file=sys.stderr)
+    print(f"picture: {rendered.path}")
+    return rendered.path
 
 
 def cmd_run(args: argparse.Namespace) -> list[tuple[dict, Path]]:
@@ -350,6 +380,9 @@ def main(argv: list[str] | None = None) -> int:
         elif args.command == "table":
             from harness.table_cli import cmd_table
             cmd_table(args)
+        elif args.command == "chart":
+            from harness.charts import cmd_chart
+            cmd_chart(args)
         sys.stdout.flush()
     except BrokenPipeError:
         return _stdout_closed()

@@ -34,6 +34,18 @@ class Policy(ABC):
         """
         return [self.act(observation) for observation in observations]
 
+    def last_heatmaps(self) -> dict[str, Any] | None:
+        """Optional: the pick and place heatmaps behind the last action, for pictures.
+
+        A method that predicts heatmaps overrides this to return `{"pick": HxW array,
+        "place": HxW array}` (any scale, higher is more likely; `harness render
+        --heatmaps` normalises each map and stretches it over the frame) for the
+        observation of its last `act` call. Only pictures call it; evaluation never
+        does. The default, None, means "no heatmaps": plugins written before it need
+        no change.
+        """
+        return None
+
     def save(self, directory: str | Path) -> None:
         """Write what `Method.load` needs to rebuild this policy."""
         directory = Path(directory)

@@ -85,6 +85,7 @@ class HeatmapPolicy(Policy):
         self.data_digest = data_digest
         self.epoch = epoch
         self.batches: list[int] = []
+        self.heatmaps: dict[str, np.ndarray] | None = None  # of the last observation
 
     def act(self, observation: Observation) -> Action:
         return self.act_batch([observation])[0]
@@ -101,8 +102,14 @@ class HeatmapPolicy(Policy):
         masks = torch.from_numpy(np.stack([o.mask for o in observations]))
         picks = argmax_pixels(logits[:, 0], masks)
         places = argmax_pixels(logits[:, 1])
+        last = torch.sigmoid(logits[-1]).numpy()
+        self.heatmaps = {"pick": last[0], "place": last[1]}
         return [Action.single(tuple(map(float, p)), tuple(map(float, q)))
                 for p, q in zip(picks, places, strict=True)]
+
+    def last_heatmaps(self) -> dict[str, np.ndarray] | None:
+        """The Policy hook for `harness render --heatmaps`: the last action's maps."""
+        return self.heatmaps
 
     def save(self, directory: str | Path) -> None:
         save_checkpoint(Path(directory) / "policy", self.config, self.model, epoch=self.epoch,

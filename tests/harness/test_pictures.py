@@ -1,0 +1,187 @@
+"""Pictures: rollout strips and GIFs (arrows, panels, frames), the heatmap hook, charts."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from harness.charts import bar_chart, chart_cells
+from harness.cli import main
+from harness.pictures import (
+    ACTED_COLOUR,
+    CAPTION_HEIGHT,
+    GAP,
+    LEGEND_HEIGHT,
+    REFERENCE_COLOUR,
+    Arrow,
+    EpisodePicture,
+    StepPicture,
+    episode_columns,
+    save_picture,
+    strip_image,
+)
+from harness.render_rollout import RenderRequest, checked_heatmaps, render_episode
+from tasks import get_task
+
+REPO = Path(__file__).resolve().parents[2]
+SIZE = 64
+
+
+def _step(number: int, heatmaps: bool = False) -> StepPicture:
+    rgb = np.full((SIZE, SIZE, 3), 128, np.uint8)
+    maps = {"pick": np.eye(16), "place": np.ones((16, 16))} if heatmaps else None
+    return StepPicture(number=number, actor="method", instruction="fold it in half",
+                       rgb=rgb, acted=Arrow((10.0, 12.0), (40.0, 12.0)),
+                       reference=Arrow((20.0, 50.0), (50.0, 50.0)), error_m=0.02,
+                       success=False, heatmaps=maps)
+
+
+def _picture(heatmaps: bool = False) -> EpisodePicture:
+    return EpisodePicture(steps=[_step(1, heatmaps), _step(2)],
+                          final_rgb=np.zeros((SIZE, SIZE, 3), np.uint8),
+                          final_caption="0 of 2 steps succeeded")
+
+
+def _near(pixel, colour, tolerance: int = 0) -> bool:
+    return all(abs(int(a) - int(b)) <= tolerance for a, b in zip(pixel, colour, strict=True))
+
+
+def test_strip_has_a_panel_per_step_and_the_arrow_colours_at_the_picks():
+    picture = _picture()
+    assert [len(column) for column in episode_columns(picture)] == [1, 1, 1]
+    strip = strip_image(picture)
+    assert strip.size == (3 * SIZE + 2 * GAP, LEGEND_HEIGHT + SIZE + CAPTION_HEIGHT)
+    for column in range(2):
+        x = column * (SIZE + GAP)
+        assert strip.getpixel((x + 10, LEGEND_HEIGHT + 12)) == ACTED_COLOUR
+        assert strip.getpixel((x + 20, LEGEND_HEIGHT + 50)) == REFERENCE_COLOUR
+
+
+def test_heatmaps_add_two_panels_under_their_step():
+    picture = _picture(heatmaps=True)
+    assert [len(column) for column in episode_columns(picture)] == [3, 1, 1]
+    strip = strip_image(picture)
+    panel = SIZE + CAPTION_HEIGHT
+    assert strip.height == LEGEND_HEIGHT + 3 * panel + 2 * GAP
+    # the pick map (an identity) tints the diagonal red, and not the corner off it
+    y = LEGEND_HEIGHT + panel + GAP
+    diagonal, off = strip.getpixel((30, y + 30)), strip.getpixel((60, y + 2))
+    assert diagonal[0] > diagonal[2] + 80 and off == (128, 128, 128)
+
+
+def test_gif_has_a_frame_per_step_and_the_result(tmp_path):
+    path = save_picture(_picture(), tmp_path / "episode.gif", "gif")
+    with Image.open(path) as gif:
+        assert gif.n_frames == 3
+        gif.seek(1)
+        frame = gif.convert("RGB")
+    assert _near(frame.getpixel((10, LEGEND_HEIGHT + 12)), ACTED_COLOUR, 40)
+    assert _near(frame.getpixel((20, LEGEND_HEIGHT + 50)), REFERENCE_COLOUR, 40)
+
+
+def test_rendered_oracle_gif_shows_each_step_scored_against_its_reference(tmp_path,
+                                                                           shared_cache):
+    plan = get_task("half").plan("si", 0)
+    rendered = render_episode(RenderRequest(
+        task="half", split="si", seed=0, out=tmp_path / "oracle.gif", method="oracle",
+        sim_preset="tiny", cache_dir=shared_cache, fmt="gif"))
+    assert rendered.result.ok
+    steps = rendered.picture.steps
+    assert len(steps) == len(plan.steps)
+    # the oracle's episode is its own reference: no error, every step a success
+    assert [(s.error_m, s.success) for s in steps] == [(0.0, True)] * len(steps)
+    assert all(s.acted == s.reference for s in steps)
+    with Image.open(rendered.path) as gif:
+        assert gif.n_frames == len(plan.steps) + 1
+        gif.seek(0)
+        frame = gif.convert("RGB")
+    u, v = steps[0].acted.pick
+    assert _near(frame.getpixel((int(u), LEGEND_HEIGHT + int(v))), ACTED_COLOUR, 40)
+
+
+def test_heatmaps_without_the_hook_are_one_line_naming_the_method(tmp_path, capsys):
+    assert main(["render", "--method", "random", "--task", "half", "--preset", "tiny",
+                 "--heatmaps", "--out", str(tmp_path / "x.png")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "'random'" in err and "last_heatmaps" in err
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_a_bad_picture_format_is_one_line(tmp_path, capsys):
+    assert main(["render", "--task", "half", "--format", "bmp",
+                 "--out", str(tmp_path / "x.bmp")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "'bmp'" in err and "gif" in err
+
+
+@pytest.mark.parametrize("value", [{"pick": np.zeros((4, 4))}, {"pick": np.zeros(4),
+                                   "place": np.zeros(4)}, [1, 2]])
+def test_bad_heatmaps_are_refused_naming_the_method(value):
+    with pytest.raises(ValueError, match="'m'") as err:
+        checked_heatmaps("m", value)
+    assert "\n" not in str(err.value)
+
+
+def test_a_policy_with_the_hook_gets_heatmap_overlays(tmp_path, shared_cache, plugin_env):
+    out = tmp_path / "heat.png"
+    done = subprocess.run(
+        [sys.executable, "-m", "harness.cli", "render", "--method", "tiny_heatmap", "--task",
+         "half", "--split", "si", "--preset", "tiny", "--cache", str(shared_cache),
+         "--heatmaps", "--out", str(out)], capture_output=True, text=True, env=plugin_env)
+    assert done.returncode == 0, done.stderr
+    assert "warning" not in done.stderr  # every step gave its maps
+    with Image.open(out) as image:  # every step of the half fold is the method's in si
+        assert image.height == LEGEND_HEIGHT + 3 * (224 + CAPTION_HEIGHT) + 2 * GAP
+
+
+def _summary(root: Path, method: str, task: str, rates: dict[str, float | None]) -> None:
+    run = root / f"{method}-{task}"
+    run.mkdir(parents=True)
+    splits = {split: {"success_rate": rate, "steps": 0 if rate is None else 10, "episodes": 2,
+                      "scored_episodes": 2} for split, rate in rates.items()}
+    (run / "summary.json").write_text(json.dumps({
+        "method": method, "task": task, "splits": splits, "episode_seeds": [0, 1],
+        "sim_preset": "tiny", "training": None}))
+
+
+def _bars(figure) -> int:
+    from matplotlib.container import BarContainer
+
+    return sum(len(c.patches) for ax in figure.axes for c in ax.containers
+               if isinstance(c, BarContainer))
+
+
+def test_chart_has_a_bar_per_run_and_task_and_skips_missing_cells(tmp_path):
+    for task in ("half", "corner"):
+        _summary(tmp_path, "oracle", task, {"si": 1.0, "ut": 0.9})
+    _summary(tmp_path, "random", "half", {"si": 0.2, "ut": None})  # no corner run at all
+    cells = chart_cells([tmp_path], "success_rate", "wilson")
+    figure = bar_chart(cells, "success_rate", "wilson")
+    assert _bars(figure) == 4 + 1  # random's corner and its empty ut are gaps, not zeros
+    heights = [p.get_height() for ax in figure.axes for p in ax.patches]
+    assert sorted(heights) == pytest.approx([20.0, 90.0, 90.0, 100.0, 100.0])
+    out = tmp_path / "chart.png"
+    assert main(["chart", str(tmp_path), "--ci", "wilson", "--out", str(out)]) == 0
+    assert out.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_chart_of_the_committed_runs_has_every_bar():
+    cells = chart_cells([REPO / "results" / "runs"], "success_rate", "bootstrap")
+    runs, tasks, splits = ({getattr(c, key) for c in cells} for key in ("method", "task", "split"))
+    assert _bars(bar_chart(cells, "success_rate", "bootstrap")) == (
+        len(runs) * len(tasks) * len(splits))
+
+
+@pytest.mark.parametrize(("option", "bad", "valid"), [("--ci", "normal", "wilson"),
+                                                       ("--rate", "speed", "success_rate")])
+def test_chart_bad_options_are_one_line(option, bad, valid, tmp_path, capsys):
+    assert main(["chart", str(REPO / "results" / "runs"), option, bad,
+                 "--out", str(tmp_path / "c.png")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and repr(bad) in err and valid in err
