@@ -1,0 +1,63 @@
+"""BiFold's loss and one optimiser step: the loss goes down on a fixed batch, gradients go
+where the train modes say."""
+
+from __future__ import annotations
+
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("transformers")
+
+from baselines.bifold.training import RIGHT, build_model, loss_function  # noqa: E402
+from baselines.common.heatmaps import gaussian_targets  # noqa: E402
+
+
+@pytest.mark.parametrize("frames", [3, 0], ids=["bifold", "bifold_no_context"])
+def test_one_training_step_lowers_the_loss_on_a_fixed_batch(bf, frames):
+    config = bf.tiny(text_train="frozen", lr=1e-3)
+    model = build_model(config, frames, 0).train()
+    batch = bf.training_batch(4, frames, seed=1)
+    loss_fn = loss_function(config)
+    optimizer = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad],
+                                  lr=config.lr, weight_decay=0.0)
+    before = loss_fn(model, batch)
+    optimizer.zero_grad()
+    before.backward()
+    # the image tower trains ("full"), the frozen text tower does not
+    assert model.vision.embeddings.patch_embedding.weight.grad.abs().sum() > 0
+    assert model.pick.convs[0].weight.grad.abs().sum() > 0
+    assert model.place.convs[-1].weight.grad.abs().sum() > 0
+    assert all(p.grad is None for p in model.text.parameters())
+    optimizer.step()
+    after = loss_fn(model, batch)
+    assert after.item() < before.item()
+
+
+def test_the_loss_is_bce_against_the_right_arms_gaussians(bf):
+    """Logits that are the targets' logit score less than their opposite; the left arm's
+    row of the labels plays no part."""
+    config = bf.tiny()
+    batch = bf.training_batch(2, 0, seed=2)
+    h = w = bf.IMAGE
+    pick = gaussian_targets(batch["pick_px"][:, RIGHT], h, w, config.sigma_px)
+    place = gaussian_targets(batch["place_px"][:, RIGHT], h, w, config.sigma_px)
+    target = torch.stack([pick, place], 1).clamp(1e-4, 1 - 1e-4)
+
+    class Fixed(torch.nn.Module):
+        def __init__(self, logits):
+            super().__init__()
+            self.logits = logits
+
+        def forward(self, rgb, instructions, context_rgb=None, context_valid=None):
+            return self.logits
+
+    loss_fn = loss_function(config)
+    good = loss_fn(Fixed(torch.logit(target)), batch)
+    bad = loss_fn(Fixed(torch.logit(1 - target)), batch)
+    assert good < bad
+    moved = dict(batch, pick_px=batch["pick_px"].clone())
+    moved["pick_px"][:, 0] = 100.0  # the idle left arm's row
+    assert torch.equal(loss_fn(Fixed(torch.logit(target)), moved), good)
+    expected = torch.nn.functional.binary_cross_entropy(target, torch.stack([pick, place],
+                                                                             1))
+    assert torch.allclose(good, expected, atol=1e-5)
