@@ -49,6 +49,8 @@ class _Server:
     conn: Connection
     policy: Policy | None = None  # per-episode policies only
     waiting: Observation | None = None  # the observation it asked an action for
+    started: float = 0.0  # time.monotonic() at its start
+    act_seconds: list[float] = field(default_factory=list)  # per answered observation
 
 
 @dataclass
@@ -155,7 +157,8 @@ def run_episodes(specs: Sequence[RolloutSpec], workers: int = 1, *, method: str 
                               name=f"fold-harness-episode-{index}")
         process.start()
         child.close()
-        running[parent] = _Server(index, spec, process, parent, policy)
+        running[parent] = _Server(index, spec, process, parent, policy,
+                                  started=time.monotonic())
         return None
 
     try:
@@ -185,6 +188,8 @@ def run_episodes(specs: Sequence[RolloutSpec], workers: int = 1, *, method: str 
                         del running[conn]  # type: ignore[arg-type]
                         conn.close()
                         server.process.join()  # type: ignore[attr-defined]
+                        payload.episode_seconds = time.monotonic() - server.started
+                        payload.act_seconds = server.act_seconds
                         yield server.index, payload
                 idle = [c for c, s in running.items() if s.waiting is None]
                 if deadline is None and len(idle) < len(running):
@@ -213,10 +218,17 @@ def _answer(waiting: list[_Server], maker: SharedPolicy, batched: bool) -> None:
     if batched:
         policy = maker.shared()
         assert isinstance(policy, Policy)
+        t0 = time.perf_counter()
         replies = _replies(policy, [s.waiting for s in waiting], camera_of)  # type: ignore[misc]
+        per_observation = (time.perf_counter() - t0) / len(waiting)
+        for server in waiting:
+            server.act_seconds.append(per_observation)
     else:  # each episode's own policy, one observation at a time, as in one process
-        replies = [_reply(s.policy, s.waiting, s.spec.camera)  # type: ignore[arg-type]
-                   for s in waiting]
+        replies = []
+        for s in waiting:
+            t0 = time.perf_counter()
+            replies.append(_reply(s.policy, s.waiting, s.spec.camera))  # type: ignore[arg-type]
+            s.act_seconds.append(time.perf_counter() - t0)
     for server, reply in zip(waiting, replies, strict=True):
         server.waiting = None
         server.conn.send(reply)

@@ -106,6 +106,10 @@ class RolloutResult:
     diverged: str | None = None  # the divergence message, when the simulation blew up
     diverged_at_step: int | None = None
     method_error: MethodError | None = None  # the episode stopped at the method's exception
+    # measured by the episode servers' parent (harness/timings.py): wall seconds of the
+    # episode, and the seconds of each act it answered (per observation of a batch)
+    episode_seconds: float | None = None
+    act_seconds: list[float] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import platform
 import sys
+import time
 from collections.abc import Iterable, Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -45,6 +46,7 @@ from harness.references import (
 )
 from harness.sim.config import get_preset
 from harness.sim.isolation import isolated_map
+from harness.timings import append_timing, summarise_timings
 from tasks.plan import EpisodePlan
 from tasks.registry import PAPER_EPISODES_PER_SPLIT, TEST_SPLITS, get_task
 
@@ -329,16 +331,22 @@ def evaluate(config: EvalConfig) -> dict:
         finished = {(r["split"], r["episode"]) for r in _run_records(config, records_path)}
         plans = episode_plans(config)
         todo = [p for p in plans if (p.split, p.seed - config.seed) not in finished]
+        invocation: dict[str, float] = {}
         if todo:
-            _run_episodes(config, plans, todo, records_path)
+            _run_episodes(config, plans, todo, records_path, invocation)
         summary = summarise(config, _run_records(config, records_path))
         write_json_atomic(config.out / SUMMARY, summary)
+        summarise_timings(config.out, invocation)
     return summary
 
 
 def _run_episodes(config: EvalConfig, plans: list[EpisodePlan], todo: list[EpisodePlan],
-                  records_path: Path) -> None:
+                  records_path: Path, invocation: dict[str, float]) -> None:
+    """Run `todo`, appending each episode's record (and its seconds, harness/timings.py);
+    `invocation` receives this call's wall seconds for references and for episodes."""
+    t0 = time.monotonic()
     references = dict(_references(config, todo))
+    invocation["references_seconds"] = time.monotonic() - t0
     specs = [_spec(config, p, references[k].depth_after) for k, p in enumerate(todo)]
     bar = tqdm(total=len(plans), initial=len(plans) - len(todo), unit="ep",
                desc=f"{config.method} on {config.task}", disable=not config.progress)
@@ -360,5 +368,9 @@ def _run_episodes(config: EvalConfig, plans: list[EpisodePlan], todo: list[Episo
             _save_traceback(config, plan, episode, result)
         record = score_episode(plan, episode, result, references[k], config.threshold_m)
         append_record(records_path, {**record, "run": run_id})
+        if result.episode_seconds is not None:
+            append_timing(config.out, plan.split, episode, run_id, result.episode_seconds,
+                          result.act_seconds)
         bar.update()
     bar.close()
+    invocation["episodes_seconds"] = time.monotonic() - t0 - invocation["references_seconds"]

@@ -75,6 +75,10 @@ def test_killed_run_resumes_without_redoing_episodes(tmp_path, shared_cache):
     fresh = tmp_path / "uninterrupted"
     assert _harness(*_eval_cmd(fresh, shared_cache)).returncode == 0
     assert (out / "summary.json").read_text() == (fresh / "summary.json").read_text()
+    # seconds live apart from the numbers (harness/timings.py): one line per episode run
+    timings = json.loads((fresh / "timings.json").read_text())
+    assert timings["episodes_timed"] == 3 and timings["episode_seconds_total"] > 0
+    assert timings["act_calls"] == 0  # the privileged oracle acts inside its servers
 
 
 def test_plugin_package_is_listed_and_evaluated(tmp_path, shared_cache, plugin_env):
@@ -88,6 +92,8 @@ def test_plugin_package_is_listed_and_evaluated(tmp_path, shared_cache, plugin_e
     summary = json.loads((tmp_path / "plugin" / "summary.json").read_text())
     assert summary["method"] == "centre"
     assert summary["splits"]["ut"]["method_steps"] == 1 and summary["splits"]["ut"]["steps"] == 4
+    timings = json.loads((tmp_path / "plugin" / "timings.json").read_text())
+    assert timings["act_calls"] == 1 and 0 < timings["act_seconds_mean"] < 1.0
 
     # a plugin that needs training: `run` chains demos, training, checkpoint and evaluation
     out = tmp_path / "learned"
