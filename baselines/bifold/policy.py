@@ -42,6 +42,7 @@ class BiFoldPolicy(Policy):
         self.config = config
         self.data_digest = data_digest
         self.epoch = epoch
+        self._last_maps: torch.Tensor | None = None  # (2, H, W) logits of the last act
 
     def logits(self, observation: Observation) -> torch.Tensor:
         """(2, H, W) logits (pick, place) for one observation: the argmax is taken on
@@ -64,11 +65,20 @@ class BiFoldPolicy(Policy):
         # One forward pass per observation: floating-point sums may differ with the batch
         # size, and actions must not depend on which episodes share a batch.
         maps = torch.stack([self.logits(o) for o in observations])
+        self._last_maps = maps[-1]
         masks = torch.from_numpy(np.stack([np.asarray(o.mask, bool) for o in observations]))
         picks = argmax_pixels(maps[:, 0], masks)
         places = argmax_pixels(maps[:, 1])
         return [Action.single(tuple(map(float, p)), tuple(map(float, q)))
                 for p, q in zip(picks, places, strict=True)]
+
+    def last_heatmaps(self) -> dict[str, Any] | None:
+        """The sigmoid pick and place heatmaps of the last observation acted on (the
+        picture hook of harness/methods/base.py; `harness render --heatmaps`)."""
+        if self._last_maps is None:
+            return None
+        maps = torch.sigmoid(self._last_maps).numpy()
+        return {"pick": maps[0], "place": maps[1]}
 
     def save(self, directory: str | Path) -> None:
         save_checkpoint(Path(directory) / POLICY_DIR, self.config, self.model,

@@ -67,6 +67,15 @@ def test_the_pick_lands_on_the_mask(bf, policy):
     assert action.right.pick == (col + 0.5, row + 0.5)
 
 
+def test_the_picture_hook_gives_the_last_actions_heatmaps(bf, policy):
+    obs = bf.observation(bf.INSTRUCTIONS[0])
+    action = policy.act(obs)
+    maps = policy.last_heatmaps()
+    assert maps["pick"].shape == maps["place"].shape == obs.mask.shape
+    row, col = np.unravel_index(np.argmax(maps["place"]), maps["place"].shape)
+    assert action.right.place == (col + 0.5, row + 0.5)  # the place is the map's argmax
+
+
 def _template_strings(value) -> list[str]:
     if isinstance(value, str):
         return [value]
