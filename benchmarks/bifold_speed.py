@@ -3,6 +3,7 @@
     python benchmarks/bifold_speed.py                        # tiny and small, on the CPU
     python benchmarks/bifold_speed.py --preset small --steps 10
     python benchmarks/bifold_speed.py --preset paper --device cuda   # the GPU check
+    python benchmarks/bifold_speed.py --method deng --preset small   # Deng et al.'s model
 
 Batches are synthetic (random images, real instructions): a step's cost does not depend on
 the pixels, and no demonstrations are needed. Context slots are filled as a training set
@@ -14,6 +15,11 @@ architecture is built from SigLIP base's config with random weights, which costs
 
 The training-time estimate multiplies by the samples of `harness run --task all --demos
 100` (--samples, default 1,600) and the preset's epochs, plus the validation passes.
+
+`--method deng` times Deng et al.'s model the same way (`deng_main`): synthetic cloth
+depth images (a raised rectangle of random size and place) give its graph, and the
+per-sample data work done in the training process (the shared augmentation of the frame,
+the graph's sampling) is counted too.
 """
 
 from __future__ import annotations
@@ -126,11 +132,15 @@ def main() -> None:
                         help="build SigLIP towers from configs instead of downloading")
     parser.add_argument("--image", type=int, default=224, help="observation size (px)")
     parser.add_argument("--threads", type=int, default=0, help="torch CPU threads (0: as is)")
+    parser.add_argument("--method", default="bifold", choices=("bifold", "deng"))
     args = parser.parse_args()
     if args.threads:
         torch.set_num_threads(args.threads)
     device = torch.device(args.device)
     print(f"torch {torch.__version__}, device {device}, {torch.get_num_threads()} threads")
+    if args.method == "deng":
+        deng_main(args, device)
+        return
     for name in args.preset or ["tiny", "small"]:
         config = scratch(PRESETS[name]) if args.scratch else PRESETS[name]
         try:
@@ -153,6 +163,98 @@ def main() -> None:
             print(f"  {variant:18s} train {per_sample[context] * 1e3:7.1f} ms/sample "
                   f"({1 / per_sample[context]:6.1f} samples/s)   act {act * 1e3:7.1f} ms   "
                   f"est. {args.samples} samples x {config.epochs} epochs: {minutes:6.1f} min")
+
+
+def cloth_frame(image: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """(depth, mask): a flat cloth, a rectangle of random size and place, 5 mm above the
+    table (depth 1 m, the harness's camera height)."""
+    depth = np.ones((image, image), np.float32)
+    mask = np.zeros((image, image), bool)
+    h, w = rng.integers(image // 4, 3 * image // 5, size=2)
+    top, left = rng.integers(image // 10, image - max(h, w) - image // 10, size=2)
+    mask[top:top + h, left:left + w] = True
+    depth[mask] = 0.995
+    return depth, mask
+
+
+def deng_batch(config, size: int, image: int, rng: np.random.Generator
+               ) -> tuple[dict, float]:
+    """A DengSamples-shaped batch, and the seconds per sample its data took: the shared
+    augmentation of the frame (baselines/common/augment.py) and the graph's sampling."""
+    from baselines.common.augment import transform_images
+    from baselines.deng.data import graph_inputs
+    from baselines.deng.points import nearest_point, pixel_point
+
+    camera, rows, start = Camera(width=image, height=image), [], time.perf_counter()
+    for _ in range(size):
+        depth, mask = cloth_frame(image, rng)
+        rgb = np.zeros((image, image, 3), np.uint8)
+        _, depth, mask = transform_images([rgb, depth, mask], 0.0, (0.0, 0.0))
+        depth_input, points, valid = graph_inputs(depth, mask, camera, config)
+        vs, us = np.nonzero(mask)
+        pick = np.array([us[0] + 0.5, vs[0] + 0.5])
+        node = nearest_point(points[valid], pixel_point(pick, depth, camera))
+        rows.append((depth_input, points, valid, node, pick))
+    seconds = (time.perf_counter() - start) / size
+    place = rng.uniform(40, image - 40, size=(size, 2, 2)).astype(np.float32)
+    return {"depth_input": torch.from_numpy(np.stack([r[0] for r in rows])),
+            "points": torch.from_numpy(np.stack([r[1] for r in rows])),
+            "points_valid": torch.from_numpy(np.stack([r[2] for r in rows])),
+            "pick_node": torch.tensor([[0, r[3]] for r in rows]),
+            "place_px": torch.from_numpy(place),
+            "arm_active": torch.tensor([[False, True]] * size),
+            "instruction": [INSTRUCTIONS[i % len(INSTRUCTIONS)] for i in range(size)]}, seconds
+
+
+def deng_main(args: argparse.Namespace, device: torch.device) -> None:
+    """Deng et al.'s train ms/sample (its data work included) and act() latency."""
+    from baselines.deng.config import CLIP_TEXT, MINILM
+    from baselines.deng.config import PRESETS as DENG_PRESETS
+    from baselines.deng.policy import DengPolicy
+    from baselines.deng.training import build_model as deng_model
+    from baselines.deng.training import loss_function as deng_loss
+
+    for name in args.preset or ["tiny", "small"]:
+        config = DENG_PRESETS[name]
+        if args.scratch and config.text_model == CLIP_TEXT:  # CLIP text base, random
+            config = replace(config, text_model="", text_tokenizer=MINILM)
+        model = deng_model(config, 0).to(device).train()
+        trainable, total = count_parameters(model)
+        print(f"deng {name}: {trainable / 1e6:.2f}M trainable of {total / 1e6:.2f}M "
+              f"parameters, batch {config.batch_size}, {config.epochs} epochs")
+        optimizer = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=0.0)
+        loss_fn, rng = deng_loss(config), np.random.default_rng(0)
+        built = [deng_batch(config, config.batch_size, args.image, rng)
+                 for _ in range(min(args.steps, 4))]
+        graph_s = float(np.mean([s for _, s in built]))
+        elapsed = 0.0
+        for i in range(args.steps + 1):
+            b = {k: v.to(device) if isinstance(v, torch.Tensor) else v
+                 for k, v in built[i % len(built)][0].items()}
+            _sync(device)
+            start = time.perf_counter()
+            loss = loss_fn(model, b)
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            optimizer.step()
+            _sync(device)
+            if i:  # the first step builds caches (text, allocator): not counted
+                elapsed += time.perf_counter() - start
+        per_sample = elapsed / (args.steps * config.batch_size) + graph_s
+        policy = DengPolicy(model, {})
+        depth, mask = cloth_frame(args.image, np.random.default_rng(1))
+        obs = Observation(rgb=np.zeros((args.image, args.image, 3), np.uint8), depth=depth,
+                          mask=mask, camera=Camera(width=args.image, height=args.image),
+                          instruction=INSTRUCTIONS[0], task="corner", step_index=0)
+        policy.act(obs)
+        start = time.perf_counter()
+        for _ in range(args.calls):
+            policy.act(obs)
+        act = (time.perf_counter() - start) / args.calls
+        minutes = per_sample * args.samples * config.epochs * 1.02 / 60
+        print(f"  deng  train {per_sample * 1e3:7.1f} ms/sample ({1 / per_sample:6.1f} "
+              f"samples/s; data {graph_s * 1e3:.1f} ms of it)   act {act * 1e3:7.1f} ms   "
+              f"est. {args.samples} samples x {config.epochs} epochs: {minutes:6.1f} min")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,115 @@
+"""Training and loading Deng et al.'s model on the shared foundation (baselines/common):
+the dataset, Gaussian targets, the seeded resumable trainer and the checkpoint format.
+
+Loss: the pick's cross-entropy over each sample's valid points (the label is the point
+nearest the demonstrated pick) plus the place heatmap's BCE against the shared Gaussian
+target (sigma 5 px), per acting arm.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from baselines.common.checkpoint import load_checkpoint, read_checkpoint
+from baselines.common.data import DemoTorchDataset
+from baselines.common.heatmaps import gaussian_targets
+from baselines.common.trainer import TrainerConfig, seed_everything, train
+from baselines.deng.config import DengConfig
+from baselines.deng.data import DengSamples
+from baselines.deng.model import DengModel
+from baselines.deng.policy import POLICY_DIR, DengPolicy
+from harness.jsonvalues import parameters_digest
+
+RIGHT = 1  # the right arm's row in the dataset's per-arm labels ("left", "right")
+
+
+def head_arms(config: DengConfig) -> list[int]:
+    """The dataset arm row each head predicts: the right arm alone, or both."""
+    return [RIGHT] if config.arms == 1 else [0, 1]
+
+
+def build_model(config: DengConfig, seed: int, load_pretrained: bool = True) -> DengModel:
+    """The network with its initial weights drawn from `seed`."""
+    seed_everything(seed)
+    return DengModel(config, load_pretrained=load_pretrained)
+
+
+def forward_batch(model: nn.Module, batch: dict[str, Any]) -> tuple[torch.Tensor, torch.Tensor]:
+    return model(batch["depth_input"], batch["points"], batch["points_valid"],
+                 batch["instruction"])
+
+
+def loss_function(config: DengConfig):
+    """pick_weight * cross-entropy over points + BCE of the place heatmap, averaged over
+    the acting arms of the batch (the right arm's head only, with one arm)."""
+
+    def loss_fn(model: nn.Module, batch: dict[str, Any]) -> torch.Tensor:
+        pick, place = forward_batch(model, batch)
+        h, w = place.shape[-2:]
+        total = place.new_zeros(())
+        for head, arm in enumerate(head_arms(config)):
+            active = batch["arm_active"][:, arm].to(torch.bool) if config.arms > 1 else None
+            labels = batch["pick_node"][:, arm].to(pick.device)
+            target = gaussian_targets(batch["place_px"][:, arm].cpu(), h, w, config.sigma_px)
+            target = target.to(place.device, place.dtype)
+            ce = F.cross_entropy(pick[:, head].float(), labels, reduction="none")
+            bce = F.binary_cross_entropy_with_logits(
+                place[:, head], target, reduction="none").mean((-2, -1))
+            per_sample = config.pick_weight * ce + bce
+            if active is None:
+                total = total + per_sample.mean()
+            else:
+                total = total + (per_sample * active).sum() / active.sum().clamp(min=1)
+        return total
+
+    return loss_fn
+
+
+def datasets(dataset: Any, config: DengConfig, seed: int) -> tuple[DengSamples, DengSamples]:
+    """(train, validation) splits, by episode, with the shared augmentation on train."""
+    common = dict(context_frames=0, seed=seed, val_fraction=config.val_fraction)
+    return (DengSamples(DemoTorchDataset(dataset, augment=config.augment, split="train",
+                                         **common), config),
+            DengSamples(DemoTorchDataset(dataset, augment=False, split="val", **common),
+                        config))
+
+
+def trainer_config(config: DengConfig, seed: int, device: str) -> TrainerConfig:
+    return TrainerConfig(epochs=config.epochs, batch_size=config.batch_size, lr=config.lr,
+                         weight_decay=config.weight_decay, grad_clip=config.grad_clip,
+                         seed=seed, device=device, progress=True, log_every=20)
+
+
+def train_policy(dataset: Any, config: DengConfig, out_dir: Path, seed: int,
+                 device: str) -> DengPolicy:
+    """Train with the shared trainer; a killed training resumes from its last epoch."""
+    model = build_model(config, seed)
+    train_ds, val_ds = datasets(dataset, config, seed)
+    digest = parameters_digest(dataset.parameters)
+    result = train(model, loss_function(config), train_ds, val_ds if len(val_ds) else None,
+                   trainer_config(config, seed, device), out_dir, data_digest=digest,
+                   model_config=asdict(config), resume=True)
+    load_checkpoint(result.checkpoint, model)
+    model.text.clear_cache()
+    return DengPolicy(model.cpu(), asdict(config), digest, result.epochs_completed)
+
+
+def build_policy(config: DengConfig, seed: int) -> DengPolicy:
+    """An untrained policy (random heads): for smoke tests and benchmarks."""
+    return DengPolicy(build_model(config, seed), asdict(config))
+
+
+def load_policy(directory: Path) -> DengPolicy:
+    """Rebuild a policy saved by `DengPolicy.save` (a run's `checkpoint/` directory); a
+    pretrained graph encoder comes from the checkpoint, not from its original file."""
+    info = read_checkpoint(directory / POLICY_DIR)
+    model = build_model(DengConfig(**info.config), 0, load_pretrained=False)
+    load_checkpoint(directory / POLICY_DIR, model)
+    model.text.clear_cache()
+    return DengPolicy(model, info.config, info.data_digest, info.epoch)

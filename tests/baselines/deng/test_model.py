@@ -1,0 +1,99 @@
+"""The network: forward shapes with fewer than 200 points, one training step lowers the
+loss, a save/load round trip gives identical outputs, the pretrained-encoder option, and
+one-line errors for bad options."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, replace
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from baselines.deng.config import PRESETS, DengConfig  # noqa: E402
+from baselines.deng.gnn import save_encoder  # noqa: E402
+from baselines.deng.model import PADDED_LOGIT  # noqa: E402
+from baselines.deng.training import build_model, build_policy, loss_function  # noqa: E402
+from harness.methods.registry import get_method  # noqa: E402
+
+TINY = PRESETS["tiny"]
+
+
+def test_a_small_cloth_gives_fewer_nodes_and_masked_pick_logits(dg):
+    batch = dg.training_batch(TINY, size=2)
+    batch["points_valid"][0, 50:] = False  # the first sample: 50 points only
+    model = build_model(TINY, 0).eval()
+    with torch.no_grad():
+        pick, place = model(batch["depth_input"], batch["points"], batch["points_valid"],
+                            batch["instruction"])
+    assert pick.shape == (2, 1, 200) and place.shape == (2, 1, dg.IMAGE, dg.IMAGE)
+    assert torch.all(pick[0, 0, 50:] == PADDED_LOGIT)
+    assert torch.all(pick[0, 0, :50] > PADDED_LOGIT / 2)
+    assert torch.isfinite(place).all()
+
+
+def test_one_training_step_lowers_the_loss_on_a_fixed_batch(dg):
+    model = build_model(TINY, 0).train()
+    batch = dg.training_batch(TINY, size=4, seed=1)
+    loss_fn = loss_function(TINY)
+    optimizer = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad],
+                                  lr=TINY.lr, weight_decay=0.0)
+    before = loss_fn(model, batch)
+    optimizer.zero_grad()
+    before.backward()
+    assert model.gnn.edge_encoder[0].weight.grad.abs().sum() > 0  # trained end to end
+    assert model.patch_embed.weight.grad.abs().sum() > 0
+    assert all(p.grad is None for p in model.text.parameters())  # the frozen text tower
+    optimizer.step()
+    assert loss_fn(model, batch).item() < before.item()
+
+
+def test_save_and_load_give_identical_outputs(dg, tmp_path):
+    policy = build_policy(TINY, 3)
+    obs = dg.observation(*dg.square_cloth(100))
+    before = policy.outputs(obs)
+    action = policy.act(obs)
+    policy.save(tmp_path)
+    loaded = get_method("deng").load(tmp_path)
+    after = loaded.outputs(obs)
+    assert torch.equal(before[2], after[2]) and torch.equal(before[3], after[3])
+    assert loaded.act(obs) == action
+    assert loaded.config == asdict(TINY)
+
+
+def test_a_pretrained_graph_encoder_is_loaded_and_frozen(tmp_path):
+    source = build_model(TINY, 5)
+    path = tmp_path / "encoder.safetensors"
+    save_encoder(source.gnn, path)
+    config = replace(TINY, graph_encoder="pretrained", graph_encoder_path=str(path))
+    model = build_model(config, 0)
+    for (name, a), b in zip(source.gnn.state_dict().items(),
+                            model.gnn.state_dict().values(), strict=True):
+        assert torch.equal(a, b), name
+    assert not any(p.requires_grad for p in model.gnn.parameters())
+    with pytest.raises(FileNotFoundError, match="graph_encoder_path"):
+        build_model(replace(config, graph_encoder_path=str(tmp_path / "none")), 0)
+
+
+@pytest.mark.parametrize("changes, message", [
+    ({"graph_encoder": "frozen"}, "graph_encoder must be one of end_to_end, pretrained"),
+    ({"graph_encoder": "pretrained"}, "needs graph_encoder_path"),
+    ({"text_train": "lora"}, "text_train must be one of frozen, full"),
+    ({"arms": 3}, "arms must be one of 1, 2"),
+    ({"image_size": 100}, "not a multiple of patch_size"),
+])
+def test_bad_options_are_one_line_errors(changes, message):
+    with pytest.raises(ValueError, match=message) as error:
+        DengConfig(**changes)
+    assert "\n" not in str(error.value)
+
+
+def test_presets_keep_the_papers_graph_input():
+    for name in ("small", "paper"):
+        config = PRESETS[name]
+        assert (config.num_points, config.voxel_size, config.radius, config.gnn_dim) == \
+            (200, 0.0125, 0.045, 128)
+    paper = PRESETS["paper"]
+    assert (paper.fusion_dim, paper.fusion_layers, paper.fusion_heads) == (512, 8, 16)
+    assert np.isclose(paper.lr, 1e-4) and paper.epochs == 100
