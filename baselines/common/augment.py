@@ -70,6 +70,13 @@ def transform_points(points_uv: np.ndarray, angle_deg: float, shift_uv: Sequence
     return (pts @ m[:, :2].T + m[:, 2]).astype(np.float32)
 
 
+# float32, not float64: resampling is most of a sample's data cost (four frames with
+# context); one 224 x 224 RGB frame took 3.3 ms in float32 and 7.7 ms in float64 on one
+# core here. uint8 images round back to the same values but for rare half-way ties; depth
+# is resampled "nearest", so it keeps its values exactly.
+RESAMPLE_DTYPE = torch.float32
+
+
 def _theta(angle_deg: float, shift_uv: Sequence[float], height: int,
            width: int) -> torch.Tensor:
     """`affine_grid` theta: output grid coordinates -> input grid coordinates, the inverse
@@ -77,7 +84,7 @@ def _theta(angle_deg: float, shift_uv: Sequence[float], height: int,
     m = np.vstack([_forward_matrix(angle_deg, shift_uv, height, width), [0.0, 0.0, 1.0]])
     to_grid = np.array([[2.0 / width, 0.0, -1.0], [0.0, 2.0 / height, -1.0], [0, 0, 1.0]])
     theta = to_grid @ np.linalg.inv(m) @ np.linalg.inv(to_grid)
-    return torch.from_numpy(theta[:2]).to(torch.float64)[None]
+    return torch.from_numpy(theta[:2]).to(RESAMPLE_DTYPE)[None]
 
 
 def _resample(image: np.ndarray, theta: torch.Tensor) -> np.ndarray:
@@ -90,7 +97,7 @@ def _resample(image: np.ndarray, theta: torch.Tensor) -> np.ndarray:
         mode, padding = "nearest", "border"
     else:
         raise ValueError(f"cannot augment a {image.dtype} image (uint8, float or bool only)")
-    x = torch.from_numpy(np.ascontiguousarray(image)).to(torch.float64)
+    x = torch.from_numpy(np.ascontiguousarray(image)).to(RESAMPLE_DTYPE)
     chw = x.reshape(h, w, -1).permute(2, 0, 1)[None]
     grid = F.affine_grid(theta, [1, chw.shape[1], h, w], align_corners=False)
     out = F.grid_sample(chw, grid, mode=mode, padding_mode=padding, align_corners=False)

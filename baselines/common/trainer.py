@@ -345,6 +345,9 @@ def train(model: torch.nn.Module, loss_fn: LossFn, train_dataset: Dataset,
                 seed_everything(epoch_seed)
                 train_gen.manual_seed(epoch_seed)
                 val_gen.manual_seed(epoch_seed)
+                for dataset in (train_dataset, val_dataset):  # epoch-dependent augmentation
+                    if hasattr(dataset, "set_epoch"):
+                        dataset.set_epoch(epoch)
                 train_loss = _train_epoch(model, loss_fn, optimizer, scaler, train_loader,
                                           device, amp, config, epoch, steps_per_epoch, logger)
                 val_loss = (None if val_loader is None

@@ -140,3 +140,24 @@ def test_without_tensorboard_the_csv_log_remains(tmp_path, monkeypatch, capsys):
     _run(tmp_path, replace(CONFIG, epochs=1))
     assert "tensorboard is not installed" in capsys.readouterr().err
     assert not (tmp_path / "tb").exists() and len(_log(tmp_path)) == 4
+
+
+class _EpochAware(TensorDataset):
+    """A dataset that records the epochs it is told (DemoTorchDataset's augmentation)."""
+
+    def __init__(self, *tensors):
+        super().__init__(*tensors)
+        self.epochs: list[int] = []
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epochs.append(epoch)
+
+
+def test_every_epoch_is_announced_to_the_datasets(tmp_path):
+    """Augmentation draws depend on (seed, epoch, index): without set_epoch every epoch
+    would see the same augmented copies."""
+    train_ds, val_ds = _data()
+    train_ds, val_ds = _EpochAware(*train_ds.tensors), _EpochAware(*val_ds.tensors)
+    train(_model(), _loss, train_ds, val_ds, replace(CONFIG, epochs=3), tmp_path,
+          data_digest="digest-1", model_config={"width": 4})
+    assert train_ds.epochs == [1, 2, 3] and val_ds.epochs == [1, 2, 3]
