@@ -54,6 +54,12 @@ from harness.sim.quiet_pybullet import pybullet as p
 from harness.sim.trajectory import Path, half_ellipse_path, lift_move_lower_path
 
 MAX_GRIPPERS = 2
+# A thrown vertex is a glitch only when its springs were relaxed before the step (each
+# incident edge under this stretch): a vertex pulled back by a stretched spring (a slip's
+# recoil) moves fast for a physical reason, and repairing it every step would pin the
+# stretch forever (`random`, Corner si seed 0: 400 repairs in one action). Kept out of
+# SimConfig for now so that cached demonstrations keep their keys; see docs/simulator.md.
+GLITCH_MAX_STRETCH = 1.5
 _PARK = (0.0, 0.0, 5.0)  # where idle grippers wait (they have no collision shape)
 
 
@@ -173,6 +179,15 @@ class PyBulletClothSim:
             np.add.at(count, dst[ok], 1.0)
         return total / np.maximum(count, 1.0)[:, None]
 
+    def _vertex_stretch(self, x: np.ndarray) -> np.ndarray:
+        """Per vertex, the largest stretch of its edges (1.0 for an edgeless vertex)."""
+        out = np.ones(len(x))
+        if len(self._edges):
+            ratio = self._stretch(x)
+            np.maximum.at(out, self._edges[:, 0], ratio)
+            np.maximum.at(out, self._edges[:, 1], ratio)
+        return out
+
     def _stretch(self, x: np.ndarray) -> np.ndarray:
         """Each edge's length over its rest length."""
         lengths = np.linalg.norm(x[self._edges[:, 0]] - x[self._edges[:, 1]], axis=1)
@@ -205,13 +220,14 @@ class PyBulletClothSim:
     def _step(self, check_stretch: bool = True) -> np.ndarray:
         """One physics step, guarded against contact glitches; returns the new positions.
 
-        A step in which a few vertices move faster than `max_vertex_speed` (4.8 m/s: 1 cm a
-        step at dt 1/480, more than twice anything a 0.3 m/s gripper and gravity produce)
-        is repaired: a thrown vertex goes back to where it was, moved by the mean
-        step of its unthrown neighbours (pinning it there would stretch its springs when the
-        glitch repeats), the others keep the step, and every velocity is zeroed (PyBullet
-        keeps node velocities through resetMeshData, so a thrown vertex would fly on).
-        Undoing the whole step instead replays the same contact and glitches again at once.
+        A step in which a few vertices with relaxed springs (GLITCH_MAX_STRETCH) move
+        faster than `max_vertex_speed` (4.8 m/s: 1 cm a step at dt 1/480, more than twice
+        anything a 0.3 m/s gripper and gravity produce) is repaired: a thrown vertex goes
+        back to where it was, moved by the mean step of its unthrown neighbours (pinning it
+        there would stretch its springs when the glitch repeats); the others keep the step;
+        every velocity is zeroed (PyBullet keeps node velocities through resetMeshData, so
+        a thrown vertex would fly on). Undoing the whole step instead replays the same
+        contact, which glitches again at once.
         """
         cfg = self.config
         before = self._last_x if self._last_x is not None else self._raw_positions()
@@ -225,6 +241,7 @@ class PyBulletClothSim:
                 raise SimulationDiverged(
                     "speed", f"{int(thrown.sum())} of {len(x)} vertices moved faster than "
                     f"{cfg.max_vertex_speed} m/s in one step: the cloth is unstable")
+            thrown &= self._vertex_stretch(before) < GLITCH_MAX_STRETCH
             if thrown.any():
                 self._repairs += 1
                 if self._repairs > cfg.max_step_repairs:
