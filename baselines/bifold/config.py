@@ -90,6 +90,6 @@ PRESETS: dict[str, BiFoldConfig] = {
     "small": BiFoldConfig(vision_model="", vision_config=SMALL_VISION, vision_train="full",
                           text_model=MINILM, text_train="frozen", text_max_length=24,
                           context_grad=False, fusion_layers=2, fusion_heads=8,
-                          fusion_dropout=0.0, epochs=20, batch_size=8, lr=3e-4),
+                          fusion_dropout=0.0, epochs=15, batch_size=8, lr=3e-4),
     "paper": BiFoldConfig(),
 }

@@ -241,17 +241,23 @@ class _Logger:
             self.tb.close()
 
 
+def _resume_identity(trainer: dict[str, Any], model: Any) -> dict[str, Any]:
+    """What must match to resume: the configs less RESUMABLE_CHANGES, also where a method's
+    own config mirrors one of them (BiFold's config holds `epochs` and passes it on)."""
+    kept = {k: v for k, v in trainer.items() if k not in RESUMABLE_CHANGES}
+    if isinstance(model, dict):
+        model = {k: v for k, v in model.items()
+                 if not (k in RESUMABLE_CHANGES and trainer.get(k) == v)}
+    return {"trainer": kept, "model": model}
+
+
 def _check_resumable(info: Any, config: dict[str, Any], data_digest: str) -> None:
     if info.data_digest != data_digest:
         raise TrainingError(f"cannot resume {info.path}: it was trained on data "
                             f"{info.data_digest[:16]}, this run has {data_digest[:16]} "
                             f"(use a new out_dir or resume=False)")
-    stored = {"trainer": {k: v for k, v in info.config.get("trainer", {}).items()
-                          if k not in RESUMABLE_CHANGES},
-              "model": info.config.get("model")}
-    wanted = {"trainer": {k: v for k, v in config["trainer"].items()
-                          if k not in RESUMABLE_CHANGES},
-              "model": config["model"]}
+    stored = _resume_identity(info.config.get("trainer", {}), info.config.get("model"))
+    wanted = _resume_identity(config["trainer"], config["model"])
     diff = differing_keys(stored, wanted)
     if diff:
         raise TrainingError(f"cannot resume {info.path}: config differs in "

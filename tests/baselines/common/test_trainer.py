@@ -161,3 +161,17 @@ def test_every_epoch_is_announced_to_the_datasets(tmp_path):
     train(_model(), _loss, train_ds, val_ds, replace(CONFIG, epochs=3), tmp_path,
           data_digest="digest-1", model_config={"width": 4})
     assert train_ds.epochs == [1, 2, 3] and val_ds.epochs == [1, 2, 3]
+
+
+def test_more_epochs_resume_also_where_the_method_config_mirrors_them(tmp_path):
+    """A method whose own config carries `epochs` (BiFold's) resumes with another count;
+    any other change of the method config is still refused."""
+    train_ds, val_ds = _data()
+    train(_model(), _loss, train_ds, val_ds, replace(CONFIG, epochs=1), tmp_path,
+          data_digest="digest-1", model_config={"width": 4, "epochs": 1})
+    result = train(_model(), _loss, train_ds, val_ds, replace(CONFIG, epochs=2), tmp_path,
+                   data_digest="digest-1", model_config={"width": 4, "epochs": 2}, resume=True)
+    assert result.resumed_from is not None and result.epochs_completed == 2
+    with pytest.raises(TrainingError, match=r"model\.width"):
+        train(_model(), _loss, train_ds, val_ds, replace(CONFIG, epochs=3), tmp_path,
+              data_digest="digest-1", model_config={"width": 5, "epochs": 3}, resume=True)
