@@ -4,7 +4,8 @@
                  `harness list` loads the entry point)
     config       BiFoldConfig and the tiny / small / paper presets
     towers       loading the image and text encoders (HF id or local dir, or from
-                 scratch), LoRA, the cached frozen-text path
+                 scratch), LoRA; the text loading and its frozen-text cache are
+                 baselines/common/text.py's
     model        the fusion transformer over [text, context, current image] tokens
     decoder      the 1x1-convolution heatmap decoders
     training     loss, the shared trainer, checkpoints

@@ -19,7 +19,9 @@ from torch import nn
 
 from baselines.bifold.config import BiFoldConfig
 from baselines.bifold.decoder import HeatmapDecoder
-from baselines.bifold.towers import TextEncoder, hidden_size, load_text_tower, load_vision_tower
+from baselines.bifold.towers import load_text_tower, load_vision_tower
+from baselines.common.fusion import fusion_encoder
+from baselines.common.text import TextEncoder, hidden_size
 
 
 def _project(dim: int, width: int) -> nn.Module:
@@ -36,8 +38,7 @@ class BiFoldModel(nn.Module):
         self.context_frames = context_frames
         self.vision = load_vision_tower(config)
         tower, tokenizer = load_text_tower(config)
-        self.text = TextEncoder(tower, tokenizer, config.text_max_length,
-                                frozen=config.text_train == "frozen")
+        self.text = TextEncoder.for_options(tower, tokenizer, config)
         vcfg = self.vision.config
         self.image_size = int(vcfg.image_size)
         self.patch_size = int(vcfg.patch_size)
@@ -50,12 +51,7 @@ class BiFoldModel(nn.Module):
         self.frame_pos = nn.Parameter(torch.zeros(context_frames + 1, self.patches, width))
         for p in (self.text_token, self.image_token, self.frame_pos):
             nn.init.trunc_normal_(p, std=0.02)
-        layer = nn.TransformerEncoderLayer(
-            width, config.fusion_heads, dim_feedforward=int(width * config.mlp_ratio),
-            dropout=config.fusion_dropout, activation="gelu", batch_first=True,
-            norm_first=True)
-        self.fusion = nn.TransformerEncoder(layer, config.fusion_layers,
-                                            enable_nested_tensor=False)
+        self.fusion = fusion_encoder(config, width)
         self.norm = nn.LayerNorm(width)
         self.pick = HeatmapDecoder(width, self.patch_size)
         self.place = HeatmapDecoder(width, self.patch_size)

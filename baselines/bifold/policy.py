@@ -3,18 +3,14 @@ cloth mask (baselines/common/heatmaps.py `argmax_pixels`), the place unconstrain
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
-from baselines.common.checkpoint import save_checkpoint
 from baselines.common.heatmaps import argmax_pixels
-from harness.methods.base import Policy
+from baselines.common.policy import NetworkPolicy
 from harness.types import Action, Observation
-
-POLICY_DIR = "policy"
 
 
 def observation_inputs(observation: Observation, context_frames: int
@@ -33,22 +29,17 @@ def observation_inputs(observation: Observation, context_frames: int
     return rgb, ctx, valid
 
 
-class BiFoldPolicy(Policy):
-    """One network for every episode of a run (`Method.batched`), stateless."""
+class BiFoldPolicy(NetworkPolicy):
+    """Acts on the (pick, place) logits of one forward pass per observation."""
 
-    def __init__(self, model: torch.nn.Module, config: dict[str, Any], data_digest: str = "",
-                 epoch: int = 0) -> None:
-        self.model = model.eval()
-        self.config = config
-        self.data_digest = data_digest
-        self.epoch = epoch
-        self._last_maps: torch.Tensor | None = None  # (2, H, W) logits of the last act
+    policy_name = "bifold"
+    _last_maps: torch.Tensor | None = None  # (2, H, W) logits of the last act (None: none)
 
     def logits(self, observation: Observation) -> torch.Tensor:
         """(2, H, W) logits (pick, place) for one observation: the argmax is taken on
         these, not on the sigmoid, whose float32 values tie at 1.0 once saturated."""
         rgb, ctx, valid = observation_inputs(observation, self.model.context_frames)
-        device = next(self.model.parameters()).device
+        device = self.device
         with torch.no_grad():
             logits = self.model(rgb.to(device), [observation.instruction], ctx.to(device),
                                 valid.to(device))
@@ -79,10 +70,3 @@ class BiFoldPolicy(Policy):
             return None
         maps = torch.sigmoid(self._last_maps).numpy()
         return {"pick": maps[0], "place": maps[1]}
-
-    def save(self, directory: str | Path) -> None:
-        save_checkpoint(Path(directory) / POLICY_DIR, self.config, self.model,
-                        epoch=self.epoch, data_digest=self.data_digest)
-
-    def describe(self) -> dict[str, Any]:
-        return {"policy": "bifold", "config": self.config}

@@ -16,11 +16,12 @@ from torch import nn
 
 from baselines.bifold.config import BiFoldConfig
 from baselines.bifold.model import BiFoldModel
-from baselines.bifold.policy import POLICY_DIR, BiFoldPolicy
+from baselines.bifold.policy import BiFoldPolicy
 from baselines.common.checkpoint import load_checkpoint, read_checkpoint
 from baselines.common.data import DemoTorchDataset
 from baselines.common.heatmaps import gaussian_targets
-from baselines.common.trainer import TrainerConfig, seed_everything, train
+from baselines.common.policy import POLICY_DIR
+from baselines.common.trainer import seed_everything, train
 from harness.jsonvalues import parameters_digest
 
 RIGHT = 1  # the acting arm's row in the dataset's per-arm labels ("left", "right")
@@ -65,12 +66,6 @@ def datasets(dataset: Any, config: BiFoldConfig, context_frames: int,
             DemoTorchDataset(dataset, augment=False, split="val", **common))
 
 
-def trainer_config(config: BiFoldConfig, seed: int, device: str) -> TrainerConfig:
-    return TrainerConfig(epochs=config.epochs, batch_size=config.batch_size, lr=config.lr,
-                         weight_decay=config.weight_decay, grad_clip=config.grad_clip,
-                         seed=seed, device=device, progress=True, log_every=20)
-
-
 def train_policy(dataset: Any, config: BiFoldConfig, context_frames: int, out_dir: Path,
                  seed: int, device: str) -> BiFoldPolicy:
     """Train with the shared trainer; a killed training resumes from its last epoch."""
@@ -78,7 +73,7 @@ def train_policy(dataset: Any, config: BiFoldConfig, context_frames: int, out_di
     train_ds, val_ds = datasets(dataset, config, context_frames, seed)
     digest = parameters_digest(dataset.parameters)
     result = train(model, loss_function(config), train_ds, val_ds if len(val_ds) else None,
-                   trainer_config(config, seed, device), out_dir, data_digest=digest,
+                   config.trainer_config(seed, device), out_dir, data_digest=digest,
                    model_config=model_config(config, context_frames), resume=True)
     load_checkpoint(result.checkpoint, model)
     return BiFoldPolicy(model.cpu(), model_config(config, context_frames), digest,

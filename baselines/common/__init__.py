@@ -1,8 +1,10 @@
-"""What every learned method shares: heatmaps, augmentation, checkpoints, the trainer.
+"""What every learned method shares: config options, the text tower, the fusion transformer,
+heatmaps, augmentation, checkpoints, the trainer and the policy skeleton.
 
-Torch-only: this package imports torch, numpy, safetensors, the standard library and
-`harness.data`, `harness.types`, `harness.camera` and the observation builder
-(`harness.demo_observations`), never the evaluation protocol
+Torch-only: this package imports torch, numpy, safetensors, transformers (the text tower),
+the standard library and `harness.data`, `harness.types`, `harness.camera`, the
+observation builder (`harness.demo_observations`) and the Policy interface
+(`harness.methods.base`), never the evaluation protocol
 (harness.evaluation, harness.episodes, harness.sim, harness.cli, tasks), so a method's
 training code cannot reach into what it is evaluated on. tests/baselines/common/
 test_imports.py keeps it so.
@@ -17,4 +19,10 @@ Submodules are imported explicitly (`from baselines.common.heatmaps import ...`)
     trainer      TrainerConfig, train(): seeded loop, resume, CSV/TensorBoard logs
     data         DemoTorchDataset: training steps as evaluation's observations, mixed
                  tasks, context and subgoal windows, augmentation, validation split
+    options      TrainingOptions, TextOptions, FusionOptions: the config fields every
+                 method's config inherits (plain data, no torch)
+    text         the text tower: loading (HF id, local dir, bundled MiniLM, random) and
+                 TextEncoder, its per-instruction cache when frozen
+    fusion       the fusion transformer encoder over the modalities' tokens
+    policy       NetworkPolicy: a trained network's policy, its save and describe
 """

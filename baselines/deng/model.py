@@ -23,6 +23,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from baselines.bifold.decoder import HeatmapDecoder
+from baselines.common.fusion import fusion_encoder
 from baselines.deng.config import DengConfig
 from baselines.deng.gnn import EdgeGNN, load_encoder
 from baselines.deng.graph import radius_graph
@@ -68,12 +69,7 @@ class DengModel(nn.Module):
         self.class_tokens = _trunc_normal(3, width)  # text, depth, graph
         self.type_tokens = nn.Embedding(3, width)
         nn.init.trunc_normal_(self.type_tokens.weight, std=0.02)
-        layer = nn.TransformerEncoderLayer(
-            width, config.fusion_heads, dim_feedforward=int(width * config.mlp_ratio),
-            dropout=config.fusion_dropout, activation="gelu", batch_first=True,
-            norm_first=True)
-        self.fusion = nn.TransformerEncoder(layer, config.fusion_layers,
-                                            enable_nested_tensor=False)
+        self.fusion = fusion_encoder(config, width)
         self.norm = nn.LayerNorm(width)
         self.pick = nn.ModuleList(nn.Sequential(nn.LayerNorm(width), nn.Linear(width, 1))
                                   for _ in range(config.arms))

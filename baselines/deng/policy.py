@@ -4,33 +4,24 @@ the argmax of the place heatmap, unconstrained."""
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
-from baselines.common.checkpoint import save_checkpoint
 from baselines.common.heatmaps import argmax_pixel
+from baselines.common.policy import NetworkPolicy
 from baselines.deng.config import DengConfig
 from baselines.deng.data import graph_inputs
 from baselines.deng.points import points_to_pixels, snap_to_mask
-from harness.methods.base import Policy
 from harness.types import Action, Observation
 
-POLICY_DIR = "policy"
 
+class DengPolicy(NetworkPolicy):
+    """Acts on the pick logits over the sampled points and the place heatmap."""
 
-class DengPolicy(Policy):
-    """One network for every episode of a run (`Method.batched`), stateless."""
-
-    def __init__(self, model: torch.nn.Module, config: dict[str, Any], data_digest: str = "",
-                 epoch: int = 0) -> None:
-        self.model = model.eval()
-        self.config = config
-        self.data_digest = data_digest
-        self.epoch = epoch
-        self._last: dict[str, np.ndarray] | None = None
+    policy_name = "deng"
+    _last: dict[str, np.ndarray] | None = None  # the last act's picture maps (None: none)
 
     @property
     def deng_config(self) -> DengConfig:
@@ -41,7 +32,7 @@ class DengPolicy(Policy):
         """(points (N, 3), valid (N,), pick logits (arms, N), place logits (arms, H, W))."""
         depth_input, points, valid = graph_inputs(observation.depth, observation.mask,
                                                   observation.camera, self.deng_config)
-        device = next(self.model.parameters()).device
+        device = self.device
         with torch.no_grad():
             pick, place = self.model(torch.from_numpy(depth_input)[None].to(device),
                                      torch.from_numpy(points)[None].to(device),
@@ -79,10 +70,3 @@ class DengPolicy(Policy):
         """Pick probabilities splatted at the points' pixels, and the sigmoid place map
         (harness/methods/base.py's picture hook)."""
         return self._last
-
-    def save(self, directory: str | Path) -> None:
-        save_checkpoint(Path(directory) / POLICY_DIR, self.config, self.model,
-                        epoch=self.epoch, data_digest=self.data_digest)
-
-    def describe(self) -> dict[str, Any]:
-        return {"policy": "deng", "config": self.config}

@@ -19,11 +19,12 @@ from torch import nn
 from baselines.common.checkpoint import load_checkpoint, read_checkpoint
 from baselines.common.data import DemoTorchDataset
 from baselines.common.heatmaps import gaussian_targets
-from baselines.common.trainer import TrainerConfig, seed_everything, train
+from baselines.common.policy import POLICY_DIR
+from baselines.common.trainer import seed_everything, train
 from baselines.deng.config import DengConfig
 from baselines.deng.data import DengSamples
 from baselines.deng.model import DengModel
-from baselines.deng.policy import POLICY_DIR, DengPolicy
+from baselines.deng.policy import DengPolicy
 from harness.jsonvalues import parameters_digest
 
 RIGHT = 1  # the right arm's row in the dataset's per-arm labels ("left", "right")
@@ -80,12 +81,6 @@ def datasets(dataset: Any, config: DengConfig, seed: int) -> tuple[DengSamples, 
                         config))
 
 
-def trainer_config(config: DengConfig, seed: int, device: str) -> TrainerConfig:
-    return TrainerConfig(epochs=config.epochs, batch_size=config.batch_size, lr=config.lr,
-                         weight_decay=config.weight_decay, grad_clip=config.grad_clip,
-                         seed=seed, device=device, progress=True, log_every=20)
-
-
 def train_policy(dataset: Any, config: DengConfig, out_dir: Path, seed: int,
                  device: str) -> DengPolicy:
     """Train with the shared trainer; a killed training resumes from its last epoch."""
@@ -93,7 +88,7 @@ def train_policy(dataset: Any, config: DengConfig, out_dir: Path, seed: int,
     train_ds, val_ds = datasets(dataset, config, seed)
     digest = parameters_digest(dataset.parameters)
     result = train(model, loss_function(config), train_ds, val_ds if len(val_ds) else None,
-                   trainer_config(config, seed, device), out_dir, data_digest=digest,
+                   config.trainer_config(seed, device), out_dir, data_digest=digest,
                    model_config=asdict(config), resume=True)
     load_checkpoint(result.checkpoint, model)
     model.text.clear_cache()
