@@ -13,24 +13,17 @@ from baselines.common.heatmaps import gaussian_targets  # noqa: E402
 
 
 @pytest.mark.parametrize("frames", [3, 0], ids=["bifold", "bifold_no_context"])
-def test_one_training_step_lowers_the_loss_on_a_fixed_batch(bf, frames):
+def test_one_training_step_lowers_the_loss_on_a_fixed_batch(bf, one_step, frames):
     config = bf.tiny(text_train="frozen", lr=1e-3)
     model = build_model(config, frames, 0).train()
-    batch = bf.training_batch(4, frames, seed=1)
-    loss_fn = loss_function(config)
-    optimizer = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad],
-                                  lr=config.lr, weight_decay=0.0)
-    before = loss_fn(model, batch)
-    optimizer.zero_grad()
-    before.backward()
+    before, after = one_step(model, loss_function(config), bf.training_batch(4, frames, seed=1),
+                             config.lr)
     # the image tower trains ("full"), the frozen text tower does not
     assert model.vision.embeddings.patch_embedding.weight.grad.abs().sum() > 0
     assert model.pick.convs[0].weight.grad.abs().sum() > 0
     assert model.place.convs[-1].weight.grad.abs().sum() > 0
     assert all(p.grad is None for p in model.text.parameters())
-    optimizer.step()
-    after = loss_fn(model, batch)
-    assert after.item() < before.item()
+    assert after < before
 
 
 def test_the_loss_is_bce_against_the_right_arms_gaussians(bf):

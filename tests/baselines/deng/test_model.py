@@ -33,20 +33,14 @@ def test_a_small_cloth_gives_fewer_nodes_and_masked_pick_logits(dg):
     assert torch.isfinite(place).all()
 
 
-def test_one_training_step_lowers_the_loss_on_a_fixed_batch(dg):
+def test_one_training_step_lowers_the_loss_on_a_fixed_batch(dg, one_step):
     model = build_model(TINY, 0).train()
-    batch = dg.training_batch(TINY, size=4, seed=1)
-    loss_fn = loss_function(TINY)
-    optimizer = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad],
-                                  lr=TINY.lr, weight_decay=0.0)
-    before = loss_fn(model, batch)
-    optimizer.zero_grad()
-    before.backward()
+    before, after = one_step(model, loss_function(TINY), dg.training_batch(TINY, size=4, seed=1),
+                             TINY.lr)
     assert model.gnn.edge_encoder[0].weight.grad.abs().sum() > 0  # trained end to end
     assert model.patch_embed.weight.grad.abs().sum() > 0
     assert all(p.grad is None for p in model.text.parameters())  # the frozen text tower
-    optimizer.step()
-    assert loss_fn(model, batch).item() < before.item()
+    assert after < before
 
 
 def test_save_and_load_give_identical_outputs(dg, tmp_path):
