@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
@@ -36,6 +37,7 @@ from baselines.bifold.model import count_parameters
 from baselines.bifold.policy import BiFoldPolicy
 from baselines.bifold.training import build_model, loss_function
 from harness.camera import Camera
+from harness.methods.base import Policy
 from harness.types import Keyframe, Observation
 
 INSTRUCTIONS = ["Fold the top left corner to the centre.", "Fold the cloth in half, left to "
@@ -86,6 +88,15 @@ def time_training(config: BiFoldConfig, context: int, device: torch.device, step
     loss_fn = loss_function(config)
     rng = np.random.default_rng(0)
     batches = [batch(config.batch_size, context, image, rng) for _ in range(min(steps, 4))]
+    return train_seconds(model, optimizer, loss_fn, batches, steps, device) / (
+        steps * config.batch_size)
+
+
+def train_seconds(model: torch.nn.Module, optimizer: torch.optim.Optimizer,
+                  loss_fn: Callable[[torch.nn.Module, dict], torch.Tensor], batches: list[dict],
+                  steps: int, device: torch.device) -> float:
+    """Seconds of `steps` training steps (forward, backward, optimiser step) cycling over
+    `batches`, after one warm-up step that is not counted."""
     elapsed = 0.0
     for i in range(steps + 1):
         b = {k: v.to(device) if isinstance(v, torch.Tensor) else v
@@ -99,14 +110,18 @@ def time_training(config: BiFoldConfig, context: int, device: torch.device, step
         _sync(device)
         if i:  # the first step builds caches (text, allocator): not counted
             elapsed += time.perf_counter() - start
-    return elapsed / (steps * config.batch_size)
+    return elapsed
 
 
 def time_acting(config: BiFoldConfig, context: int, device: torch.device, calls: int,
                 image: int) -> float:
     """Seconds per act() with a full context, after one warm-up call."""
     policy = BiFoldPolicy(build_model(config, context, 0).to(device), {})
-    obs = observation(context, image, np.random.default_rng(1))
+    return act_seconds(policy, observation(context, image, np.random.default_rng(1)), calls)
+
+
+def act_seconds(policy: Policy, obs: Observation, calls: int) -> float:
+    """Seconds per `policy.act(obs)`, after one warm-up call."""
     policy.act(obs)
     start = time.perf_counter()
     for _ in range(calls):
@@ -227,30 +242,15 @@ def deng_main(args: argparse.Namespace, device: torch.device) -> None:
         built = [deng_batch(config, config.batch_size, args.image, rng)
                  for _ in range(min(args.steps, 4))]
         graph_s = float(np.mean([s for _, s in built]))
-        elapsed = 0.0
-        for i in range(args.steps + 1):
-            b = {k: v.to(device) if isinstance(v, torch.Tensor) else v
-                 for k, v in built[i % len(built)][0].items()}
-            _sync(device)
-            start = time.perf_counter()
-            loss = loss_fn(model, b)
-            optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            optimizer.step()
-            _sync(device)
-            if i:  # the first step builds caches (text, allocator): not counted
-                elapsed += time.perf_counter() - start
+        elapsed = train_seconds(model, optimizer, loss_fn, [b for b, _ in built], args.steps,
+                                device)
         per_sample = elapsed / (args.steps * config.batch_size) + graph_s
         policy = DengPolicy(model, {})
         depth, mask = cloth_frame(args.image, np.random.default_rng(1))
         obs = Observation(rgb=np.zeros((args.image, args.image, 3), np.uint8), depth=depth,
                           mask=mask, camera=Camera(width=args.image, height=args.image),
                           instruction=INSTRUCTIONS[0], task="corner", step_index=0)
-        policy.act(obs)
-        start = time.perf_counter()
-        for _ in range(args.calls):
-            policy.act(obs)
-        act = (time.perf_counter() - start) / args.calls
+        act = act_seconds(policy, obs, args.calls)
         minutes = per_sample * args.samples * config.epochs * 1.02 / 60
         print(f"  deng  train {per_sample * 1e3:7.1f} ms/sample ({1 / per_sample:6.1f} "
               f"samples/s; data {graph_s * 1e3:.1f} ms of it)   act {act * 1e3:7.1f} ms   "
