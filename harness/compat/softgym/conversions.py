@@ -1,7 +1,7 @@
 """SoftGym <-> harness conventions: frames, camera parameters, pixels, depth and speeds.
 
-The one place where SoftGym's conventions are translated (docs/softgym.md); every other
-module of `harness.compat.softgym` converts through these functions.
+The one place where SoftGym's conventions are translated (README, "Coming from
+SoftGym"); every other module of `harness.compat.softgym` converts through these functions.
 
 * Frames. SoftGym (FleX) is y-up with the cloth in the x-z plane; the harness is z-up with
   the cloth in the x-y plane. A FleX point (x, y, z) is the harness point (x, -z, y). Both
