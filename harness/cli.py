@@ -10,6 +10,7 @@ import argparse
 import json
 import os
 import sys
+import time
 from pathlib import Path
 
 from harness.metrics import DEFAULT_RATE
@@ -290,8 +291,14 @@ def cmd_train(args: argparse.Namespace) -> Path:
         dataset = cmd_demos(argparse.Namespace(**{**vars(args), "out": None}))
     data = DemoDataset(dataset)
     out = Path(args.out)
+    started = time.monotonic()
     policy = train_policy(method, data, config, out, args.seed, args.device)
     policy.save(out)
+    # seconds apart from training.json, whose bytes the same seed reproduces
+    # (harness/timings.py); a resumed training times only its own part
+    write_json_atomic(out / "training_timing.json",
+                      {"train_seconds": round(time.monotonic() - started, 1),
+                       "device": args.device})
     write_json_atomic(out / "training.json", {
         "method": args.method, "seed": args.seed, "method_preset": args.method_preset,
         "config": config, "device": args.device, "dataset": str(dataset),

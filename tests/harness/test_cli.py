@@ -104,6 +104,8 @@ def test_plugin_package_is_listed_and_evaluated(tmp_path, shared_cache, plugin_e
     assert "| mean_place | corner |" in run.stdout
     saved = json.loads((out / "checkpoint" / "policy.json").read_text())
     assert saved["policy"] == "mean_place" and len(saved["config"]["place_px"]) == 2
+    timing = json.loads((out / "checkpoint" / "training_timing.json").read_text())
+    assert timing["train_seconds"] >= 0 and timing["device"] == "auto"
     assert json.loads((out / "summary.json").read_text())["checkpoint"] == str(out / "checkpoint")
 
     # one model on all five tasks (`train --task all`), evaluated on one task by checkpoint
