@@ -52,3 +52,21 @@ def diverging_episode() -> None:
     with PyBulletClothSim(config) as sim:
         sim.load_cloth(mesh)
         sim.settle()
+
+
+def replay_world_moves(task: str, split: str, seed: int, moves: list, config: SimConfig
+                       ) -> np.ndarray:
+    """Replay (pick, place) world points on the settled cloth of a task episode; returns
+    the final positions (SimulationDiverged if it blew up). Run it through
+    harness.sim.isolation: PyBullet keeps state between episodes in one process."""
+    from harness.sim.initial_states import initial_cloth
+    from tasks import get_task
+
+    cloth = get_task(task).plan(split, seed).cloth
+    mesh = initial_cloth(cloth, config, None)
+    params = PickPlaceParams(lift_height=0.1, speed=config.gripper_speed)
+    with PyBulletClothSim(config) as sim:
+        sim.load_cloth(mesh, appearance_seed=cloth.appearance_seed)
+        for pick, place in moves:
+            sim.pick_and_place([GripperMove(tuple(pick), tuple(place))], params)
+        return sim.positions()

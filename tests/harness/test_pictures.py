@@ -173,9 +173,9 @@ def test_chart_has_a_bar_per_run_and_task_and_skips_missing_cells(tmp_path):
 
 def test_chart_of_the_committed_runs_has_every_bar():
     cells = chart_cells([REPO / "results" / "runs"], "success_rate", "bootstrap")
-    runs, tasks, splits = ({getattr(c, key) for c in cells} for key in ("method", "task", "split"))
-    assert _bars(bar_chart(cells, "success_rate", "bootstrap")) == (
-        len(runs) * len(tasks) * len(splits))
+    measured = {(c.method, c.task, c.split) for c in cells if c.value is not None}
+    # one bar per measured cell; a task a run has not reached yet is a gap
+    assert _bars(bar_chart(cells, "success_rate", "bootstrap")) == len(measured) > 0
 
 
 @pytest.mark.parametrize(("option", "bad", "valid"), [("--ci", "normal", "wilson"),

@@ -9,10 +9,8 @@ coordinates on the same settled cloth, on the default preset.
 import numpy as np
 
 from harness.sim.config import get_preset
-from harness.sim.initial_states import initial_cloth
-from harness.sim.protocol import GripperMove, PickPlaceParams
-from harness.sim.pybullet_backend import PyBulletClothSim
-from tasks import get_task
+from harness.sim.isolation import run_isolated
+from harness.sim.reference_episodes import replay_world_moves
 
 MOVES = [  # (pick, place) world points as the rollout made them from pixels and depth
     ((-0.10149211804385053, 0.0978014955695287, 0.0020855069160461426),
@@ -24,19 +22,8 @@ MOVES = [  # (pick, place) world points as the rollout made them from pixels and
 ]
 
 
-def replay(config) -> np.ndarray:
-    cloth = get_task("corner").plan("si", 14).cloth
-    mesh = initial_cloth(cloth, config, None)
-    params = PickPlaceParams(lift_height=0.1, speed=config.gripper_speed)
-    with PyBulletClothSim(config) as sim:
-        sim.load_cloth(mesh, appearance_seed=cloth.appearance_seed)
-        for pick, place in MOVES:
-            sim.pick_and_place([GripperMove(pick, place)], params)
-        return sim.positions()  # raises SimulationDiverged if it blew up
-
-
 def test_formerly_diverging_random_drags_stay_physical():
-    config = get_preset("default")
-    x = replay(config)
+    # in a fresh process: a second episode in one PyBullet process differs (docs/simulator.md)
+    x = run_isolated(replay_world_moves, "corner", "si", 14, MOVES, get_preset("default"))
     assert x[:, 2].min() > -0.005
     assert np.abs(x[:, :2]).max() < 0.6
