@@ -241,7 +241,8 @@ class PyBulletClothSim:
                 raise SimulationDiverged(
                     "speed", f"{int(thrown.sum())} of {len(x)} vertices moved faster than "
                     f"{cfg.max_vertex_speed} m/s in one step: the cloth is unstable")
-            thrown &= self._vertex_stretch(before) < GLITCH_MAX_STRETCH
+            if thrown.any():  # the per-vertex stretch only when something moved too fast
+                thrown &= self._vertex_stretch(before) < GLITCH_MAX_STRETCH
             if thrown.any():
                 self._repairs += 1
                 if self._repairs > cfg.max_step_repairs:
