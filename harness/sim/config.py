@@ -85,6 +85,13 @@ class SimConfig:
     max_vertex_speed: float = 4.8  # m/s (1 cm a step at dt 1/480)
     max_thrown_fraction: float = 0.5
     max_step_repairs: int = 400
+    # Only vertices whose edges are all below this stretch count as glitched: a stretched
+    # vertex moving fast may be a slip's recoil, which is physical (docs/simulator.md).
+    glitch_max_stretch: float = 1.5
+    # A vertex faster than this (m/s) is a glitch whatever its stretch: no recoil moves a
+    # vertex 10 cm in one step (48 m/s at dt 1/480). 0 turns the rule off, as before it
+    # existed (docs/simulator.md, "Contact glitches and the step guard").
+    glitch_throw_speed: float = 0.0
     max_edge_stretch: float = 4.0  # edge length / rest length
     workspace_half_extent: float = 1.5  # |x|, |y| bound in metres
     workspace_min_z: float = -0.05
@@ -96,8 +103,17 @@ class SimConfig:
                              "styles: " + ", ".join(PICK_PLACE_STYLES))
 
     def key(self) -> dict:
-        """Plain-dict form for hashing into cache keys and writing into records."""
-        return asdict(self)
+        """Plain-dict form for hashing into cache keys and writing into records.
+
+        Fields added after caches were first written leave the key while they hold the
+        value that reproduces the physics from before them (KEY_NEUTRAL_DEFAULTS), so those
+        caches stay valid; any other value changes the key.
+        """
+        key = asdict(self)
+        for name, neutral in KEY_NEUTRAL_DEFAULTS.items():
+            if key[name] == neutral:
+                del key[name]
+        return key
 
     def replace(self, **changes: object) -> SimConfig:
         """A copy with some fields changed (unknown names raise a one-line ValueError)."""
@@ -107,6 +123,12 @@ class SimConfig:
             raise ValueError(f"unknown SimConfig field {bad[0]!r}; valid fields: "
                              + ", ".join(sorted(valid)))
         return replace(self, **changes)  # type: ignore[arg-type]
+
+
+# Fields left out of SimConfig.key() at these values: each is the behaviour the simulator
+# had before the field existed (glitch_max_stretch was a constant of pybullet_backend.py),
+# so caches written then keep their keys. Add a field here only with such a value.
+KEY_NEUTRAL_DEFAULTS: dict[str, object] = {"glitch_max_stretch": 1.5, "glitch_throw_speed": 0.0}
 
 
 PRESETS: dict[str, SimConfig] = {

@@ -54,12 +54,6 @@ from harness.sim.quiet_pybullet import pybullet as p
 from harness.sim.trajectory import Path, half_ellipse_path, lift_move_lower_path
 
 MAX_GRIPPERS = 2
-# A thrown vertex is a glitch only when its springs were relaxed before the step (each
-# incident edge under this stretch): a vertex pulled back by a stretched spring (a slip's
-# recoil) moves fast for a physical reason, and repairing it every step would pin the
-# stretch forever (`random`, Corner si seed 0: 400 repairs in one action). Kept out of
-# SimConfig for now so that cached demonstrations keep their keys; see docs/simulator.md.
-GLITCH_MAX_STRETCH = 1.5
 _PARK = (0.0, 0.0, 5.0)  # where idle grippers wait (they have no collision shape)
 
 
@@ -220,7 +214,7 @@ class PyBulletClothSim:
     def _step(self, check_stretch: bool = True) -> np.ndarray:
         """One physics step, guarded against contact glitches; returns the new positions.
 
-        A step in which a few vertices with relaxed springs (GLITCH_MAX_STRETCH) move
+        A step in which a few vertices with relaxed springs (`glitch_max_stretch`) move
         faster than `max_vertex_speed` (4.8 m/s: 1 cm a step at dt 1/480, more than twice
         anything a 0.3 m/s gripper and gravity produce) is repaired: a thrown vertex goes
         back to where it was, moved by the mean step of its unthrown neighbours (pinning it
@@ -235,14 +229,18 @@ class PyBulletClothSim:
         x = self._raw_positions()
         if len(x) == len(before) and cfg.max_step_repairs > 0:
             limit = cfg.max_vertex_speed * cfg.timestep
+            moved = np.linalg.norm(x - before, axis=1)
             with np.errstate(invalid="ignore"):
-                thrown = ~(np.linalg.norm(x - before, axis=1) <= limit)
+                thrown = ~(moved <= limit)
             if thrown.sum() > cfg.max_thrown_fraction * len(x):  # not a local glitch
                 raise SimulationDiverged(
                     "speed", f"{int(thrown.sum())} of {len(x)} vertices moved faster than "
                     f"{cfg.max_vertex_speed} m/s in one step: the cloth is unstable")
             if thrown.any():  # the per-vertex stretch only when something moved too fast
-                thrown &= self._vertex_stretch(before) < GLITCH_MAX_STRETCH
+                glitched = self._vertex_stretch(before) < cfg.glitch_max_stretch
+                if cfg.glitch_throw_speed > 0:
+                    glitched |= moved > cfg.glitch_throw_speed * cfg.timestep
+                thrown &= glitched
             if thrown.any():
                 self._repairs += 1
                 if self._repairs > cfg.max_step_repairs:

@@ -23,3 +23,17 @@ def test_replace_rejects_unknown_fields():
     assert get_preset("tiny").replace(timestep=0.001).timestep == 0.001
     with pytest.raises(ValueError, match="stifness"):
         get_preset("tiny").replace(stifness=3.0)
+
+
+def test_later_fields_leave_the_key_only_at_their_neutral_value():
+    """A field added after caches were written keeps old keys at the value that reproduces
+    the old physics, and changes the key at any other value."""
+    from harness.sim.config import KEY_NEUTRAL_DEFAULTS, SimConfig
+
+    base = SimConfig()
+    for name, neutral in KEY_NEUTRAL_DEFAULTS.items():
+        assert getattr(base, name) == neutral
+        assert name not in base.key()
+        changed = base.replace(**{name: 48.0})
+        assert changed.key()[name] == 48.0
+        assert changed.key() != base.key()
