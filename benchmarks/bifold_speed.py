@@ -20,6 +20,11 @@ The training-time estimate multiplies by the samples of `harness run --task all 
 depth images (a raised rectangle of random size and place) give its graph, and the
 per-sample data work done in the training process (the shared augmentation of the frame,
 the graph's sampling) is counted too.
+
+`--method foldsformer` times Foldsformer (`foldsformer_main`) on synthetic cloth frames
+with 2, 3 or 4 subgoals per sample in turn (the five tasks' episodes have 2 to 4 steps),
+counting its per-sample data work too (the shared augmentation of the frame and its
+subgoals, the frame stack of baselines/foldsformer/inputs.py).
 """
 
 from __future__ import annotations
@@ -147,7 +152,8 @@ def main() -> None:
                         help="build SigLIP towers from configs instead of downloading")
     parser.add_argument("--image", type=int, default=224, help="observation size (px)")
     parser.add_argument("--threads", type=int, default=0, help="torch CPU threads (0: as is)")
-    parser.add_argument("--method", default="bifold", choices=("bifold", "deng"))
+    parser.add_argument("--method", default="bifold", choices=("bifold", "deng",
+                                                               "foldsformer"))
     args = parser.parse_args()
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -155,6 +161,9 @@ def main() -> None:
     print(f"torch {torch.__version__}, device {device}, {torch.get_num_threads()} threads")
     if args.method == "deng":
         deng_main(args, device)
+        return
+    if args.method == "foldsformer":
+        foldsformer_main(args, device)
         return
     for name in args.preset or ["tiny", "small"]:
         config = scratch(PRESETS[name]) if args.scratch else PRESETS[name]
@@ -254,6 +263,66 @@ def deng_main(args: argparse.Namespace, device: torch.device) -> None:
         minutes = per_sample * args.samples * config.epochs * 1.02 / 60
         print(f"  deng  train {per_sample * 1e3:7.1f} ms/sample ({1 / per_sample:6.1f} "
               f"samples/s; data {graph_s * 1e3:.1f} ms of it)   act {act * 1e3:7.1f} ms   "
+              f"est. {args.samples} samples x {config.epochs} epochs: {minutes:6.1f} min")
+
+
+def foldsformer_batch(config, size: int, image: int, rng: np.random.Generator
+                      ) -> tuple[dict, float]:
+    """A FoldsformerSamples-shaped batch, and the seconds per sample its data took: the
+    shared augmentation of the frame and its subgoals and the frame stack."""
+    from baselines.common.augment import transform_images
+    from baselines.foldsformer.inputs import frame_stack
+
+    rows, start = [], time.perf_counter()
+    for i in range(size):
+        depth, mask = cloth_frame(image, rng)
+        goals = [cloth_frame(image, rng)[0] for _ in range(2 + i % 3)]
+        rgb = np.zeros((image, image, 3), np.uint8)
+        _, depth, mask, *goals = transform_images([rgb, depth, mask, *goals], 1.0, (1.0, 1.0))
+        rows.append(frame_stack(depth, goals, 1.0, config.height_scale_m,
+                                config.subgoal_slots))
+    seconds = (time.perf_counter() - start) / size
+    pick = rng.uniform(40, image - 40, size=(size, 2, 2)).astype(np.float32)
+    return {"frames": torch.from_numpy(np.stack([r[0] for r in rows])),
+            "frames_valid": torch.from_numpy(np.stack([r[1] for r in rows])),
+            "pick_px": torch.from_numpy(pick),
+            "place_px": torch.from_numpy(pick[:, ::-1].copy())}, seconds
+
+
+def foldsformer_main(args: argparse.Namespace, device: torch.device) -> None:
+    """Foldsformer's train ms/sample (its data work included) and act() latency (four
+    subgoals, the longest episode)."""
+    from baselines.foldsformer.config import PRESETS as FOLDSFORMER_PRESETS
+    from baselines.foldsformer.policy import FoldsformerPolicy
+    from baselines.foldsformer.training import build_model as foldsformer_model
+    from baselines.foldsformer.training import loss_function as foldsformer_loss
+
+    for name in args.preset or ["tiny", "small"]:
+        config = FOLDSFORMER_PRESETS[name]
+        model = foldsformer_model(config, 0).to(device).train()
+        trainable, total = count_parameters(model)
+        print(f"foldsformer {name}: {trainable / 1e6:.2f}M trainable of {total / 1e6:.2f}M "
+              f"parameters, batch {config.batch_size}, {config.epochs} epochs")
+        optimizer = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=0.0)
+        loss_fn, rng = foldsformer_loss(config), np.random.default_rng(0)
+        built = [foldsformer_batch(config, config.batch_size, args.image, rng)
+                 for _ in range(min(args.steps, 4))]
+        data_s = float(np.mean([s for _, s in built]))
+        elapsed = train_seconds(model, optimizer, loss_fn, [b for b, _ in built], args.steps,
+                                device)
+        per_sample = elapsed / (args.steps * config.batch_size) + data_s
+        policy = FoldsformerPolicy(model, {})
+        depth, mask = cloth_frame(args.image, np.random.default_rng(1))
+        goals = tuple(cloth_frame(args.image, np.random.default_rng(2 + k))[0]
+                      for k in range(config.subgoal_slots))
+        obs = Observation(rgb=np.zeros((args.image, args.image, 3), np.uint8), depth=depth,
+                          mask=mask, camera=Camera(width=args.image, height=args.image),
+                          instruction=INSTRUCTIONS[0], task="corner", step_index=0,
+                          subgoals=goals)
+        act = act_seconds(policy, obs, args.calls)
+        minutes = per_sample * args.samples * config.epochs * 1.02 / 60
+        print(f"  foldsformer  train {per_sample * 1e3:7.1f} ms/sample ({1 / per_sample:6.1f} "
+              f"samples/s; data {data_s * 1e3:.1f} ms of it)   act {act * 1e3:7.1f} ms   "
               f"est. {args.samples} samples x {config.epochs} epochs: {minutes:6.1f} min")
 
 

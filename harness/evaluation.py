@@ -108,9 +108,22 @@ def validate_splits(splits: Iterable[str]) -> tuple[str, ...]:
     return chosen
 
 
+def not_applicable_splits(config: EvalConfig) -> dict[str, str]:
+    """The asked-for splits the method declares it cannot be evaluated on, with why
+    (`Method.not_applicable_splits`): no episode of them is run, and the summary says so."""
+    declared = get_method(config.method).not_applicable_splits
+    return {split: declared[split] for split in config.splits if split in declared}
+
+
+def scored_splits(config: EvalConfig) -> tuple[str, ...]:
+    """The asked-for splits whose episodes are run and scored."""
+    skipped = not_applicable_splits(config)
+    return tuple(split for split in config.splits if split not in skipped)
+
+
 def episode_plans(config: EvalConfig) -> list[EpisodePlan]:
     task = get_task(config.task)
-    return [task.plan(split, config.seed + e) for split in config.splits
+    return [task.plan(split, config.seed + e) for split in scored_splits(config)
             for e in range(config.episodes)]
 
 
@@ -257,7 +270,7 @@ def summarise(config: EvalConfig, records: list[dict]) -> dict:
     records = sorted(unique.values(),
                      key=lambda r: (config.splits.index(r["split"]), r["episode"]))
     method = get_method(config.method)
-    return {
+    summary = {
         "method": config.method,
         "method_description": method.description,
         "task": config.task,
@@ -270,10 +283,14 @@ def summarise(config: EvalConfig, records: list[dict]) -> dict:
         "checkpoint": config.checkpoint,
         "training": _training(config.checkpoint),
         "splits": {split: _split_summary([r for r in records if r["split"] == split])
-                   for split in config.splits},
+                   for split in scored_splits(config)},
         "versions": {"fold_harness": harness.__version__, "python": platform.python_version(),
                      "pybullet_api": _pybullet_api_version()},
     }
+    skipped = not_applicable_splits(config)
+    if skipped:  # only then: the summaries of every other method keep their bytes
+        summary["not_applicable_splits"] = skipped
+    return summary
 
 
 def _training(checkpoint: str | None) -> dict | None:

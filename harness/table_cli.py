@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 from harness.intervals import validate_interval
-from harness.table_data import load_cells
+from harness.table_data import load_cells, load_not_applicable
 from harness.table_render import FORMATS, render
 from harness.tables import TableOptions, results_table, validate_layout, validate_rate
 
@@ -48,12 +48,14 @@ def table_text(args: argparse.Namespace) -> str:
     compare = tuple(args.compare) if args.compare else None
     cells = load_cells(_inputs(list(args.paths)), args.rate,
                        with_outcomes=args.ci == "bootstrap" or compare is not None)
+    not_applicable = load_not_applicable(_inputs(list(args.paths)))
     published = _published(RESULTS) if args.published else None
-    if not cells and published is None:
+    if not cells and not not_applicable and published is None:
         raise ValueError("no summary.json found in "
                          f"{', '.join(str(p) for p in _inputs(list(args.paths)))}")
     options = TableOptions(layout=args.layout, rate=args.rate, interval=args.ci,
-                           floors=args.floors, published=published, compare=compare)
+                           floors=args.floors, published=published, compare=compare,
+                           not_applicable=not_applicable)
     return render(results_table(cells, options), args.format)
 
 

@@ -154,6 +154,15 @@ def load_cells(paths: Sequence[Path], rate: str, with_outcomes: bool = False
     return list(cells.values())
 
 
+def load_not_applicable(paths: Sequence[Path]) -> frozenset[tuple[str, str, str]]:
+    """(method, task, split) of every split a summary under `paths` marks not applicable
+    (harness.evaluation: a method's `not_applicable_splits`); a table shows them as such."""
+    return frozenset((summary["method"], summary["task"], split)
+                     for path in find_summaries(paths)
+                     for summary in [load_summary(path)]
+                     for split in summary.get("not_applicable_splits") or {})
+
+
 def seeds_text(seeds: Sequence[int]) -> str:
     """`0-9` for a contiguous range, else the seeds listed."""
     if not seeds:

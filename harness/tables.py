@@ -54,6 +54,8 @@ def summary_row(summary: dict, rate: str = DEFAULT_RATE) -> str:
         count, unit = _RATE_BASIS[rate]
         cells.append(f"{SPLIT_TITLES.get(split, split)} {_percent(stats[rate])} "
                      f"({stats[count]} {unit}, err {error_text})")
+    for split in summary.get("not_applicable_splits", {}):  # harness.evaluation
+        cells.append(f"{SPLIT_TITLES.get(split, split)} not applicable")
     return "| " + " | ".join(cells) + " |"
 
 
@@ -78,7 +80,9 @@ TABLE4_DEMOS = 1000  # the paper's Table IV: 1000 demonstrations per task
 REFERENCES = ("oracle",)  # shown, never ranked: the oracle replays the reference
 FLOORS = ("noop", "random")  # shown with --floors, never ranked
 # methods that cannot be run on a split: Foldsformer is goal-image conditioned, it reads
-# no instruction (the paper's Table I lists it only under seen instructions)
+# no instruction (the paper's Table I lists it only under seen instructions); shown so
+# even with no run of it. A run's summary.json also says which splits did not apply
+# (`Method.not_applicable_splits`; TableOptions.not_applicable holds what the summaries say)
 NOT_APPLICABLE_SPLITS = {"foldsformer": ("usi", "ut")}
 MEASURED_BAND = "measured here (PyBullet)"
 PUBLISHED_BAND = "published (BiFold paper, SoftGym)"
@@ -106,6 +110,8 @@ class TableOptions:
     floors: bool = False
     published: dict | None = None  # the contents of published-results.json
     compare: tuple[str, str] | None = None
+    # (method, task, split) the summaries mark not applicable (table_data.load_not_applicable)
+    not_applicable: frozenset[tuple[str, str, str]] = frozenset()
 
 
 @dataclass(frozen=True)
@@ -165,7 +171,7 @@ def _methods(cells: list[MeasuredCell], options: TableOptions) -> list[str]:
         table = options.published.get(PUBLISHED_KEYS[options.layout], {})
         published = {m for split in PUBLISHED_SPLITS.values()
                      for m in (table.get(split) or {})}
-    shown = measured | published
+    shown = measured | published | {m for m, _, _ in options.not_applicable}
     others = sorted(shown - set(paper) - set(REFERENCES) - set(FLOORS))
     methods = [m for m in paper if m in shown] + others
     methods += [m for m in REFERENCES if m in shown]
@@ -300,7 +306,8 @@ def results_table(cells: list[MeasuredCell], options: TableOptions) -> Table:
             for column in columns:
                 if column.band == "published":
                     row_cells.append(_published_cell(options, method, split, column))
-                elif split in NOT_APPLICABLE_SPLITS.get(method, ()):
+                elif (split in NOT_APPLICABLE_SPLITS.get(method, ())
+                      or (method, column.task, split) in options.not_applicable):
                     row_cells.append(Cell(state=NOT_APPLICABLE))
                 elif (found := _measured_cell(index, method, split, column,
                                               options.layout)) is None:

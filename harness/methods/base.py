@@ -79,7 +79,12 @@ class Method(ABC):
       plugins written before it get), each episode has its own policy, built or loaded
       with the episode's seed and `reset()` at the episode's start;
     - `context_frames`: how many previous keyframes each observation carries (BiFold's
-      H = 3; 0 for a method that never looks back, which also sends less data).
+      H = 3; 0 for a method that never looks back, which also sends less data);
+    - `not_applicable_splits`: evaluation splits the method cannot be evaluated on, each
+      with the reason (Foldsformer, goal-image conditioned, reads no instruction:
+      `{"usi": ..., "ut": ...}`). `harness eval` runs no episode of them and marks them
+      "not applicable" in summary.json and in tables, instead of scoring them; empty (the
+      default, and what plugins written before it get) means every split applies.
     """
 
     name: ClassVar[str] = ""
@@ -88,6 +93,7 @@ class Method(ABC):
     privileged: ClassVar[bool] = False
     batched: ClassVar[bool] = False
     context_frames: ClassVar[int] = 3
+    not_applicable_splits: ClassVar[dict[str, str]] = {}  # split -> why
     # typed options (harness.methods.config): a dataclass, named instances of it, and the
     # preset used when none is asked for (None: the dataclass's defaults)
     config_class: ClassVar[type | None] = None
