@@ -40,8 +40,9 @@ def _common(parser: argparse.ArgumentParser, task_required: bool = True) -> None
     parser.add_argument("--preset", default="default",
                         help="simulator preset: default, or tiny for fast CPU smoke runs")
     parser.add_argument("--seed", type=int, default=0, help="first episode seed")
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
-                        help="parallel episode processes (default: one per CPU)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="parallel episode processes (default: one per CPU; with "
+                             "--executor ray, one per CPU of the cluster)")
     parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE,
                         help="cache of initial states, oracle references and datasets")
     parser.add_argument("--no-progress", action="store_true", help="hide progress bars")
@@ -74,6 +75,29 @@ def _method_options(parser: argparse.ArgumentParser) -> None:
                              '\'{"pick_offset_m": 0.03}\'')
 
 
+def _executor_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--executor", default="local",
+                        help="where episodes and training run: local (this machine's "
+                             "processes, the default) or ray (a Ray cluster, docs/ray.md; "
+                             "pip install fold-harness[ray])")
+    parser.add_argument("--ray-address", default=None,
+                        help="with --executor ray: the cluster to join (default auto, the "
+                             "one `ray start` runs on this machine; local: a Ray of this "
+                             "machine only; HOST:PORT or ray://HOST:PORT)")
+
+
+def _executor(args: argparse.Namespace):
+    """The executor of --executor and --ray-address (harness.executors), joined once."""
+    from harness.executors import get_executor
+
+    return get_executor(args.executor, args.ray_address)
+
+
+def _workers(args: argparse.Namespace) -> int:
+    """--workers, or the executor's default: this machine's CPUs, or the cluster's."""
+    return args.workers if args.workers is not None else _executor(args).default_workers()
+
+
 def _device(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--device", default="auto", choices=("auto", "cpu", "cuda"),
                         help="where learners train (auto: cuda when available)")
@@ -89,6 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
     demos.add_argument("--episodes", type=int, default=DEFAULT_DEMOS,
                        help="training episodes (per task with --task all)")
     demos.add_argument("--out", type=Path, default=None, help="dataset directory (default: cache)")
+    _executor_options(demos)
 
     train = sub.add_parser("train", help="train a method on demonstrations (one task or all)")
     _common(train, task_required=False)
@@ -101,11 +126,13 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--out", type=Path, required=True, help="checkpoint directory")
     _method_options(train)
     _device(train)
+    _executor_options(train)
 
     ev = sub.add_parser("eval", help="evaluate a method on a task's splits")
     _common(ev)
     _eval_args(ev)
     ev.add_argument("--checkpoint", default=None, help="trained policy directory")
+    _executor_options(ev)
 
     render = sub.add_parser("render", help="a picture of one episode: a PNG strip or a GIF "
                                            "of its steps beside the oracle's")
@@ -141,6 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--demos", type=int, default=DEFAULT_DEMOS,
                      help="training demonstrations per task (cached; learners train on them)")
     _device(run)
+    _executor_options(run)
 
     table = sub.add_parser("table", help="results as the paper's Table I (or IV): LaTeX, "
                                          "Markdown, CSV")
@@ -200,9 +228,10 @@ def _eval_config(args: argparse.Namespace, task: str, out: Path, checkpoint: str
 
     return EvalConfig(method=args.method, task=task, out=out,
                       splits=args.split, episodes=args.episodes, seed=args.seed,
-                      sim_preset=args.preset, checkpoint=checkpoint, workers=args.workers,
+                      sim_preset=args.preset, checkpoint=checkpoint, workers=_workers(args),
                       method_config=method_config, fail_fast=args.fail_fast,
-                      cache_dir=args.cache, progress=not args.no_progress)
+                      cache_dir=args.cache, progress=not args.no_progress,
+                      executor=args.executor, ray_address=args.ray_address)
 
 
 def _task_outs(args: argparse.Namespace) -> list[tuple[str, Path]]:
@@ -268,8 +297,9 @@ def cmd_demos(args: argparse.Namespace) -> Path:
 
     path = generate_demos(DemoConfig(task=args.task, episodes=args.episodes, seed=args.seed,
                                      sim_preset=args.preset, cache_dir=args.cache,
-                                     out=args.out, workers=args.workers,
-                                     progress=not args.no_progress))
+                                     out=args.out, workers=_workers(args),
+                                     progress=not args.no_progress,
+                                     executor=args.executor, ray_address=args.ray_address))
     print(f"dataset: {path}")
     return path
 
@@ -277,11 +307,8 @@ def cmd_demos(args: argparse.Namespace) -> Path:
 def cmd_train(args: argparse.Namespace) -> Path:
     """Train on `--dataset`, or on the (cached) demonstrations of `--task` (one or all)."""
     from harness.data import DemoDataset
-    from harness.methods.base import train_policy
-    from harness.methods.registry import get_method
     from harness.records import write_json_atomic
 
-    method = get_method(args.method)
     config = _method_config(args)  # a bad key is refused before any demonstration is made
     dataset = args.dataset
     if dataset is None:
@@ -292,8 +319,8 @@ def cmd_train(args: argparse.Namespace) -> Path:
     data = DemoDataset(dataset)
     out = Path(args.out)
     started = time.monotonic()
-    policy = train_policy(method, data, config, out, args.seed, args.device)
-    policy.save(out)
+    # the shared trainer here, or in a Ray task on a GPU node (harness/executors)
+    _executor(args).train(args.method, Path(dataset), config, out, args.seed, args.device)
     # seconds apart from training.json, whose bytes the same seed reproduces
     # (harness/timings.py); a resumed training times only its own part
     write_json_atomic(out / "training_timing.json",

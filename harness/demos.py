@@ -35,11 +35,11 @@ from harness.data import (
     dataset_path_for,
     software_versions,
 )
-from harness.episodes import RolloutResult, RolloutSpec, rollout
+from harness.episodes import RolloutResult, RolloutSpec
+from harness.executors import Executor, get_executor
 from harness.locks import exclusive_lock
 from harness.paths import writable_directory
 from harness.sim.config import get_preset
-from harness.sim.isolation import isolated_map
 from tasks import expand_tasks, get_task
 from tasks.plan import EpisodePlan
 
@@ -60,6 +60,9 @@ class DemoConfig:
     out: Path | None = None  # default: a directory in the cache, named by the parameters
     workers: int = 1
     progress: bool = True
+    # where the rollouts run (harness/executors); not a parameter: same bytes anywhere
+    executor: str = "local"
+    ray_address: str | None = None
 
     def __post_init__(self) -> None:
         require_positive(episodes=self.episodes, workers=self.workers)
@@ -109,16 +112,18 @@ def generate_demos(config: DemoConfig) -> Path:
     path = config.out or dataset_path_for(config.cache_dir / "datasets", parameters)
     writable_directory(config.cache_dir, "the cache")
     writable_directory(path.parent, "the dataset's directory")
+    executor = get_executor(config.executor, config.ray_address)  # bad name: one line now
     with exclusive_lock(path.parent / f".{path.name}.lock", f"dataset {path}", wait=True):
         if path.exists():
             # the parameters, then every file's checksum, or a one-line DatasetError
             DemoDataset(path, expected_parameters=parameters).verify_files()
             return path
-        _write_demos(config, parameters, path)
+        _write_demos(config, parameters, path, executor)
     return path
 
 
-def _write_demos(config: DemoConfig, parameters: dict, path: Path) -> None:
+def _write_demos(config: DemoConfig, parameters: dict, path: Path,
+                 executor: Executor) -> None:
     plans = [get_task(name).plan("train", config.seed + e)
              for name in expand_tasks(config.task) for e in range(config.episodes)]
     specs = [RolloutSpec.oracle(p, config.sim_preset, config.camera,
@@ -129,7 +134,7 @@ def _write_demos(config: DemoConfig, parameters: dict, path: Path) -> None:
                disable=not config.progress)
     with DatasetWriter(path, parameters, software_versions()) as writer:
         # rollouts finish out of order; episodes are written in seed order (same bytes)
-        for k, result in isolated_map(rollout, specs, workers=config.workers):
+        for k, result in executor.rollouts(specs, config.workers):
             pending[k] = result
             bar.update()
             while next_index in pending:

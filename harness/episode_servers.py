@@ -25,7 +25,7 @@ observation (tests/harness/test_episode_servers.py).
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
 
@@ -89,7 +89,7 @@ class SharedPolicy:
         return policy
 
 
-def _reply(policy: Policy, obs: Observation, camera) -> Reply:
+def answer_one(policy: Policy, obs: Observation, camera) -> Reply:
     """One `act`, checked; the method's exception becomes its episode's error."""
     try:
         return _checked(policy.act(obs), camera)
@@ -97,7 +97,7 @@ def _reply(policy: Policy, obs: Observation, camera) -> Reply:
         return MethodError.current(exc, obs.step_index)
 
 
-def _replies(policy: Policy, observations: list[Observation], camera_of) -> list[Reply]:
+def answer_batch(policy: Policy, observations: list[Observation], camera_of) -> list[Reply]:
     """Act on a batch; when the batch raises, act one by one to find whose step did (a
     batched policy keeps no per-episode state, so acting again changes nothing)."""
     try:
@@ -106,7 +106,7 @@ def _replies(policy: Policy, observations: list[Observation], camera_of) -> list
             raise ValueError(f"act_batch returned {len(actions)} actions for "
                              f"{len(observations)} observations")
     except Exception:
-        return [_reply(policy, obs, camera_of(obs)) for obs in observations]
+        return [answer_one(policy, obs, camera_of(obs)) for obs in observations]
     return [_checked(a, camera_of(o)) for a, o in zip(actions, observations, strict=True)]
 
 
@@ -219,7 +219,7 @@ def _answer(waiting: list[_Server], maker: SharedPolicy, batched: bool) -> None:
         policy = maker.shared()
         assert isinstance(policy, Policy)
         t0 = time.perf_counter()
-        replies = _replies(policy, [s.waiting for s in waiting], camera_of)  # type: ignore[misc]
+        replies = answer_batch(policy, [s.waiting for s in waiting], camera_of)  # type: ignore[misc]
         per_observation = (time.perf_counter() - t0) / len(waiting)
         for server in waiting:
             server.act_seconds.append(per_observation)
@@ -227,11 +227,52 @@ def _answer(waiting: list[_Server], maker: SharedPolicy, batched: bool) -> None:
         replies = []
         for s in waiting:
             t0 = time.perf_counter()
-            replies.append(_reply(s.policy, s.waiting, s.spec.camera))  # type: ignore[arg-type]
+            replies.append(answer_one(s.policy, s.waiting, s.spec.camera))  # type: ignore[arg-type]
             s.act_seconds.append(time.perf_counter() - t0)
     for server, reply in zip(waiting, replies, strict=True):
         server.waiting = None
         server.conn.send(reply)
+
+
+def serve_one(spec: RolloutSpec, answer: Callable[[Observation], tuple[Reply, float]] | None,
+              ) -> RolloutResult:
+    """Run one episode in a fresh server process and answer its method steps here.
+
+    The one-episode form of `run_episodes`, for an executor that places each episode
+    elsewhere (a Ray task, harness/executors/ray_episodes.py): the same server, pipe and
+    protocol, so the same bits. `answer(observation)` gives the reply and the seconds it
+    took; None means the method acts inside the server (privileged, the oracle). A server
+    that dies without a result raises `IsolatedProcessDied`.
+    """
+    parent, child = _context().Pipe(duplex=True)
+    process = _context().Process(target=serve_episode, args=(child, spec, answer is None),
+                                 name="fold-harness-episode")
+    started = time.monotonic()
+    process.start()
+    child.close()
+    act_seconds: list[float] = []
+    try:
+        while True:
+            try:
+                kind, payload = parent.recv()
+            except EOFError:
+                process.join(timeout=5)
+                raise IsolatedProcessDied(f"episode server exited with code "
+                                          f"{process.exitcode} without a result") from None
+            if kind == "done":
+                process.join()
+                payload.episode_seconds = time.monotonic() - started
+                payload.act_seconds = act_seconds
+                return payload
+            assert answer is not None  # a privileged server never asks
+            reply, seconds = answer(payload)
+            act_seconds.append(seconds)
+            parent.send(reply)
+    finally:
+        if process.is_alive():
+            process.kill()
+        process.join()
+        parent.close()
 
 
 def _exit_code(server: _Server) -> int | None:

@@ -22,8 +22,8 @@ import harness
 from harness.atomic_files import atomic_write
 from harness.camera import Camera
 from harness.counts import require_positive
-from harness.episode_servers import run_episodes
-from harness.episodes import RolloutResult, RolloutSpec, rollout
+from harness.episodes import RolloutResult, RolloutSpec
+from harness.executors import Executor, get_executor
 from harness.jsonvalues import parameters_digest
 from harness.locks import exclusive_lock
 from harness.methods.registry import get_method
@@ -45,7 +45,6 @@ from harness.references import (
     save_reference,
 )
 from harness.sim.config import get_preset
-from harness.sim.isolation import isolated_map
 from harness.timings import append_timing, summarise_timings
 from tasks.plan import EpisodePlan
 from tasks.registry import PAPER_EPISODES_PER_SPLIT, TEST_SPLITS, get_task
@@ -81,6 +80,9 @@ class EvalConfig:
     threshold_m: float = SUCCESS_THRESHOLD_M
     progress: bool = True
     fail_fast: bool = False  # stop at the first method error, with its traceback
+    # where episodes run (harness/executors); not part of identity(): same bits anywhere
+    executor: str = "local"
+    ray_address: str | None = None
 
     def __post_init__(self) -> None:
         require_positive(episodes=self.episodes, workers=self.workers)
@@ -244,7 +246,8 @@ def _check_method_config(config: EvalConfig) -> None:
                              f"{' '.join(str(err).split())}") from err
 
 
-def _references(config: EvalConfig, plans: list[EpisodePlan]) -> Iterator[tuple[int, Reference]]:
+def _references(config: EvalConfig, plans: list[EpisodePlan],
+                executor: Executor) -> Iterator[tuple[int, Reference]]:
     """Cached references first; the missing ones computed in parallel and cached."""
     missing = []
     for i, plan in enumerate(plans):
@@ -256,7 +259,7 @@ def _references(config: EvalConfig, plans: list[EpisodePlan]) -> Iterator[tuple[
             yield i, cached
     bar = tqdm(total=len(missing), desc=f"oracle references ({config.task})",
                disable=not config.progress or not missing, unit="ep")
-    for j, result in isolated_map(rollout, [s for _, s in missing], workers=config.workers):
+    for j, result in executor.rollouts([s for _, s in missing], config.workers):
         i, spec = missing[j]
         reference = reference_from_rollout(result)
         save_reference(reference_path(config.cache_dir, spec), reference)
@@ -339,6 +342,7 @@ def evaluate(config: EvalConfig) -> dict:
     writable_directory(config.out, "--out")
     writable_directory(config.cache_dir, "the cache")
     _check_method_config(config)
+    executor = get_executor(config.executor, config.ray_address)
     with exclusive_lock(config.out / LOCK, str(config.out)):
         _ensure_run_config(config)
         records_path = config.out / RECORDS
@@ -350,7 +354,7 @@ def evaluate(config: EvalConfig) -> dict:
         todo = [p for p in plans if (p.split, p.seed - config.seed) not in finished]
         invocation: dict[str, float] = {}
         if todo:
-            _run_episodes(config, plans, todo, records_path, invocation)
+            _run_episodes(config, plans, todo, records_path, invocation, executor)
         summary = summarise(config, _run_records(config, records_path))
         write_json_atomic(config.out / SUMMARY, summary)
         summarise_timings(config.out, invocation)
@@ -358,19 +362,20 @@ def evaluate(config: EvalConfig) -> dict:
 
 
 def _run_episodes(config: EvalConfig, plans: list[EpisodePlan], todo: list[EpisodePlan],
-                  records_path: Path, invocation: dict[str, float]) -> None:
+                  records_path: Path, invocation: dict[str, float],
+                  executor: Executor) -> None:
     """Run `todo`, appending each episode's record (and its seconds, harness/timings.py);
     `invocation` receives this call's wall seconds for references and for episodes."""
     t0 = time.monotonic()
-    references = dict(_references(config, todo))
+    references = dict(_references(config, todo, executor))
     invocation["references_seconds"] = time.monotonic() - t0
     specs = [_spec(config, p, references[k].depth_after) for k, p in enumerate(todo)]
     bar = tqdm(total=len(plans), initial=len(plans) - len(todo), unit="ep",
                desc=f"{config.method} on {config.task}", disable=not config.progress)
     run_id = config.run_id()
-    served = run_episodes(specs, config.workers, method=config.method,
-                          checkpoint=config.checkpoint, config=config.method_config,
-                          seed=config.seed)
+    served = executor.episodes(specs, config.workers, method=config.method,
+                               checkpoint=config.checkpoint, config=config.method_config,
+                               seed=config.seed)
     for k, result in served:
         plan = todo[k]
         episode = plan.seed - config.seed
