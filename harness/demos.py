@@ -71,7 +71,7 @@ class DemoConfig:
         return {"demo_format": DEMO_FORMAT, "task": self.task,
                 "tasks": list(expand_tasks(self.task)), "split": "train",
                 "episodes": self.episodes, "seed": self.seed, "sim_preset": self.sim_preset,
-                "sim_config": asdict(get_preset(self.sim_preset)),
+                "sim_config": get_preset(self.sim_preset).key(),
                 "camera": self.camera.to_dict()}
 
 

@@ -13,7 +13,7 @@ import platform
 import sys
 import time
 from collections.abc import Iterable, Iterator
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from tqdm import tqdm
@@ -280,7 +280,7 @@ def summarise(config: EvalConfig, records: list[dict]) -> dict:
         "seed": config.seed,
         "episode_seeds": [config.seed + e for e in range(config.episodes)],
         "sim_preset": config.sim_preset,
-        "sim_config": asdict(get_preset(config.sim_preset)),
+        "sim_config": get_preset(config.sim_preset).key(),
         "camera": config.camera.to_dict(),
         "threshold_m": config.threshold_m,
         "checkpoint": config.checkpoint,

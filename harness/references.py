@@ -8,7 +8,7 @@ computed once per episode and kept as a small npz keyed by those parameters.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -34,7 +34,7 @@ def reference_key(spec: RolloutSpec) -> str:
     payload = {
         "format": REFERENCE_FORMAT,
         "plan": spec.plan.to_dict(),
-        "sim": asdict(get_preset(spec.sim_preset)),
+        "sim": get_preset(spec.sim_preset).key(),
         "camera": spec.camera.to_dict(),
     }
     return parameters_digest(payload)[:20]

@@ -37,3 +37,15 @@ def test_later_fields_leave_the_key_only_at_their_neutral_value():
         changed = base.replace(**{name: 48.0})
         assert changed.key()[name] == 48.0
         assert changed.key() != base.key()
+
+
+def test_preset_keys_are_pinned():
+    """Every cache (initial states, references, demonstrations) and every run.json holds
+    these keys: a change here re-makes every user's caches and refuses their resumes, so it
+    must be deliberate (docs/simulator.md, "Cache keys of later fields"). The values are
+    the keys the presets had at commit b3949e6."""
+    from harness.jsonvalues import parameters_digest
+    from harness.sim.config import get_preset
+
+    pinned = {"default": "2e750abf09b598ef", "tiny": "c9aac0923d1ec41c"}
+    assert {name: parameters_digest(get_preset(name).key())[:16] for name in pinned} == pinned
