@@ -52,9 +52,11 @@ class RayExecutor:
         """Join the cluster at `address` (Ray's own meanings: `auto`, `local`, HOST:PORT,
         ray://HOST:PORT), once per process; a one-line ValueError when it cannot."""
         if not ray.is_initialized():
+            # a Ray started here for this run only needs no dashboard (a dozen processes)
+            options = {"include_dashboard": False} if address == "local" else {}
             try:
-                ray.init(address=address, logging_level=logging.WARNING)
-            except (ConnectionError, ray.exceptions.AuthenticationError) as err:
+                ray.init(address=address, logging_level=logging.WARNING, **options)
+            except Exception as err:  # every failure here is the environment's: one line
                 detail = " ".join(str(err).split())
                 raise ValueError(
                     f"cannot join a Ray cluster at --ray-address {address} "
