@@ -25,6 +25,12 @@ the graph's sampling) is counted too.
 with 2, 3 or 4 subgoals per sample in turn (the five tasks' episodes have 2 to 4 steps),
 counting its per-sample data work too (the shared augmentation of the frame and its
 subgoals, the frame stack of baselines/foldsformer/inputs.py).
+
+`--method cliport` times CLIPort (`cliport_main`) on synthetic cloth frames, counting its
+per-sample data work too (the shared augmentation of RGB, depth and mask, and the input
+function of baselines/cliport/inputs.py); act() is the attention, then the transport
+around its pick. `paper` wants CLIP ViT-B/16 from the hub; `--scratch` (or a failed
+download) builds CLIP ViT-B/16's architecture and CLIP's base text tower from configs.
 """
 
 from __future__ import annotations
@@ -153,7 +159,7 @@ def main() -> None:
     parser.add_argument("--image", type=int, default=224, help="observation size (px)")
     parser.add_argument("--threads", type=int, default=0, help="torch CPU threads (0: as is)")
     parser.add_argument("--method", default="bifold", choices=("bifold", "deng",
-                                                               "foldsformer"))
+                                                               "foldsformer", "cliport"))
     args = parser.parse_args()
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -164,6 +170,9 @@ def main() -> None:
         return
     if args.method == "foldsformer":
         foldsformer_main(args, device)
+        return
+    if args.method == "cliport":
+        cliport_main(args, device)
         return
     for name in args.preset or ["tiny", "small"]:
         config = scratch(PRESETS[name]) if args.scratch else PRESETS[name]
@@ -308,8 +317,10 @@ def foldsformer_main(args: argparse.Namespace, device: torch.device) -> None:
         built = [foldsformer_batch(config, config.batch_size, args.image, rng)
                  for _ in range(min(args.steps, 4))]
         data_s = float(np.mean([s for _, s in built]))
+        cpu = time.process_time()  # CPU seconds of every thread (printed below)
         elapsed = train_seconds(model, optimizer, loss_fn, [b for b, _ in built], args.steps,
                                 device)
+        cpu_sample = (time.process_time() - cpu) / ((args.steps + 1) * config.batch_size)
         per_sample = elapsed / (args.steps * config.batch_size) + data_s
         policy = FoldsformerPolicy(model, {})
         depth, mask = cloth_frame(args.image, np.random.default_rng(1))
@@ -319,9 +330,86 @@ def foldsformer_main(args: argparse.Namespace, device: torch.device) -> None:
                           mask=mask, camera=Camera(width=args.image, height=args.image),
                           instruction=INSTRUCTIONS[0], task="corner", step_index=0,
                           subgoals=goals)
+        cpu = time.process_time()
         act = act_seconds(policy, obs, args.calls)
+        cpu_act = (time.process_time() - cpu) / (args.calls + 1)
         minutes = per_sample * args.samples * config.epochs * 1.02 / 60
         print(f"  foldsformer  train {per_sample * 1e3:7.1f} ms/sample ({1 / per_sample:6.1f} "
+              f"samples/s; data {data_s * 1e3:.1f} ms of it)   act {act * 1e3:7.1f} ms   "
+              f"est. {args.samples} samples x {config.epochs} epochs: {minutes:6.1f} min")
+        # with --threads 1 these hardly depend on other load (more threads spin while
+        # descheduled); on 2 idle cores the wall time is below them
+        print(f"  foldsformer  CPU seconds, all threads: train {cpu_sample * 1e3:7.1f} "
+              f"ms/sample (model only)   act {cpu_act * 1e3:7.1f} ms")
+
+
+def cliport_batch(size: int, image: int, rng: np.random.Generator) -> tuple[dict, float]:
+    """A CLIPortSamples-shaped batch, and the seconds per sample its data took: the shared
+    augmentation of RGB, depth and mask, and CLIPort's input function."""
+    from baselines.cliport.inputs import network_inputs
+    from baselines.common.augment import transform_images
+
+    camera, rows, start = Camera(width=image, height=image), [], time.perf_counter()
+    for _ in range(size):
+        depth, mask = cloth_frame(image, rng)
+        rgb = rng.integers(0, 255, (image, image, 3), np.uint8)
+        rgb, depth, mask = transform_images([rgb, depth, mask], 1.0, (1.0, 1.0))
+        rows.append(network_inputs(rgb, depth, camera))
+    seconds = (time.perf_counter() - start) / size
+    pick = rng.uniform(40, image - 40, size=(size, 2, 2)).astype(np.float32)
+    return {"rgb": torch.stack([r["rgb"] for r in rows]),
+            "height": torch.stack([r["height"] for r in rows]),
+            "instruction": [INSTRUCTIONS[i % len(INSTRUCTIONS)] for i in range(size)],
+            "pick_px": torch.from_numpy(pick),
+            "place_px": torch.from_numpy(pick[:, ::-1].copy())}, seconds
+
+
+def cliport_main(args: argparse.Namespace, device: torch.device) -> None:
+    """CLIPort's train ms/sample (its data work included) and act() latency."""
+    from baselines.cliport.config import CLIP_BASE
+    from baselines.cliport.config import PRESETS as CLIPORT_PRESETS
+    from baselines.cliport.policy import CLIPortPolicy
+    from baselines.cliport.training import build_model as cliport_model
+    from baselines.cliport.training import loss_function as cliport_loss
+
+    def from_configs(config):  # CLIP ViT-B/16's vision architecture, CLIP's base text
+        vision = {"vision_model": "", "vision_config": {"patch_size": 16}}
+        text = {"text_model": "", "text_config": {}, "text_tokenizer": MINILM}
+        return replace(config, **(vision if config.vision_model == CLIP_BASE else {}),
+                       **(text if config.text_model == CLIP_BASE else {}))
+
+    for name in args.preset or ["tiny", "small"]:
+        config = from_configs(CLIPORT_PRESETS[name]) if args.scratch else CLIPORT_PRESETS[name]
+        try:
+            model = cliport_model(config, 0)
+        except OSError as err:  # no network / no cached weights: the same architecture
+            print(f"{name}: cannot load CLIP ({str(err).splitlines()[0]}); building it "
+                  "from configs")
+            config = from_configs(config)
+            model = cliport_model(config, 0)
+        model = model.to(device).train()
+        trainable, total = count_parameters(model)
+        print(f"cliport {name}: {trainable / 1e6:.2f}M trainable of {total / 1e6:.2f}M "
+              f"parameters, batch {config.batch_size}, {config.epochs} epochs, "
+              f"{config.n_rotations} rotations, streams at {config.image_size} px")
+        optimizer = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad],
+                                      lr=config.lr, weight_decay=0.0)
+        loss_fn, rng = cliport_loss(config), np.random.default_rng(0)
+        built = [cliport_batch(config.batch_size, args.image, rng)
+                 for _ in range(min(args.steps, 4))]
+        data_s = float(np.mean([s for _, s in built]))
+        elapsed = train_seconds(model, optimizer, loss_fn, [b for b, _ in built], args.steps,
+                                device)
+        per_sample = elapsed / (args.steps * config.batch_size) + data_s
+        depth, mask = cloth_frame(args.image, np.random.default_rng(1))
+        obs = Observation(rgb=np.random.default_rng(2).integers(
+                              0, 255, (args.image, args.image, 3), np.uint8),
+                          depth=depth, mask=mask,
+                          camera=Camera(width=args.image, height=args.image),
+                          instruction=INSTRUCTIONS[0], task="corner", step_index=0)
+        act = act_seconds(CLIPortPolicy(model, {}), obs, args.calls)
+        minutes = per_sample * args.samples * config.epochs * 1.02 / 60
+        print(f"  cliport  train {per_sample * 1e3:7.1f} ms/sample ({1 / per_sample:6.1f} "
               f"samples/s; data {data_s * 1e3:.1f} ms of it)   act {act * 1e3:7.1f} ms   "
               f"est. {args.samples} samples x {config.epochs} epochs: {minutes:6.1f} min")
 
