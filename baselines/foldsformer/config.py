@@ -69,8 +69,13 @@ PRESETS: dict[str, FoldsformerConfig] = {
     "tiny": FoldsformerConfig(image_size=64, patch_size=16, width=32, layers=1, heads=2,
                               drop_path=0.0, epochs=1, batch_size=4, lr=1e-3,
                               val_fraction=0.0),
-    # placeholder until measured (benchmarks/bifold_speed.py --method foldsformer)
-    "small": FoldsformerConfig(image_size=128, patch_size=16, width=128, layers=4, heads=4,
+    # The CPU preset (docs/foldsformer.md, "Speed and the small budget"): the frames seen at
+    # 160 px (10 x 10 patches, BiFold small's input), 4 blocks 128 wide with 4 heads instead
+    # of 8 x 256 x 16, no stochastic depth (4 blocks, 15 epochs), and BiFold small's 15
+    # epochs, batch 8, lr 3e-4. About 130 ms a sample on 2 idle cores, half of it the
+    # shared dataset's decoding: about 40 minutes for the 1,183 samples of --task all
+    # --demos 100.
+    "small": FoldsformerConfig(image_size=160, patch_size=16, width=128, layers=4, heads=4,
                                drop_path=0.0, epochs=15, batch_size=8, lr=3e-4),
     "paper": FoldsformerConfig(),
 }
