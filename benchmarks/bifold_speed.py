@@ -398,8 +398,10 @@ def cliport_main(args: argparse.Namespace, device: torch.device) -> None:
         built = [cliport_batch(config.batch_size, args.image, rng)
                  for _ in range(min(args.steps, 4))]
         data_s = float(np.mean([s for _, s in built]))
+        cpu = time.process_time()  # CPU seconds of every thread (printed below)
         elapsed = train_seconds(model, optimizer, loss_fn, [b for b, _ in built], args.steps,
                                 device)
+        cpu_sample = (time.process_time() - cpu) / ((args.steps + 1) * config.batch_size)
         per_sample = elapsed / (args.steps * config.batch_size) + data_s
         depth, mask = cloth_frame(args.image, np.random.default_rng(1))
         obs = Observation(rgb=np.random.default_rng(2).integers(
@@ -407,11 +409,16 @@ def cliport_main(args: argparse.Namespace, device: torch.device) -> None:
                           depth=depth, mask=mask,
                           camera=Camera(width=args.image, height=args.image),
                           instruction=INSTRUCTIONS[0], task="corner", step_index=0)
+        cpu = time.process_time()
         act = act_seconds(CLIPortPolicy(model, {}), obs, args.calls)
+        cpu_act = (time.process_time() - cpu) / (args.calls + 1)
         minutes = per_sample * args.samples * config.epochs * 1.02 / 60
         print(f"  cliport  train {per_sample * 1e3:7.1f} ms/sample ({1 / per_sample:6.1f} "
               f"samples/s; data {data_s * 1e3:.1f} ms of it)   act {act * 1e3:7.1f} ms   "
               f"est. {args.samples} samples x {config.epochs} epochs: {minutes:6.1f} min")
+        # with --threads 1 these hardly depend on other load (docs/cliport.md, "Speed")
+        print(f"  cliport  CPU seconds, all threads: train {cpu_sample * 1e3:7.1f} "
+              f"ms/sample (model only)   act {cpu_act * 1e3:7.1f} ms")
 
 
 if __name__ == "__main__":

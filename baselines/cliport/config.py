@@ -97,9 +97,10 @@ TINY_VISION = {"hidden_size": 32, "num_hidden_layers": 1, "num_attention_heads":
 # from random weights (a frozen random tower would only add noise); the sentence encoder is
 # the bundled MiniLM, frozen and cached per instruction; the streams work at 112 px (the
 # heatmaps come back at 224); narrow streams; one rotation, since the harness's actions
-# carry no gripper yaw (the label is always the unrotated bin). Sized for about 40 minutes
-# of training on 2 cores (docs/cliport.md, "Speed", gives the measurements): streams 16
-# wide at full resolution cost 1.35 times as much, about 55 minutes, too close to the hour.
+# carry no gripper yaw (the label is always the unrotated bin); 12 epochs. Sized for about
+# 40 minutes of training on 2 idle cores, and under the hour even if the second core gave
+# no speed-up (docs/cliport.md, "Speed", gives the measurements); streams 16 wide at full
+# resolution cost 1.35 times as much per step.
 SMALL_VISION = {"hidden_size": 128, "num_hidden_layers": 2, "num_attention_heads": 4,
                 "intermediate_size": 512, "image_size": 112, "patch_size": 16}
 
@@ -114,6 +115,6 @@ PRESETS: dict[str, CLIPortConfig] = {
                            text_model=MINILM, text_max_length=24, image_size=112,
                            spatial_widths=[8, 16, 32, 64, 128],
                            semantic_widths=[64, 32, 16, 8], crop_size=33, n_rotations=1,
-                           epochs=15, batch_size=8, lr=3e-4),
+                           epochs=12, batch_size=8, lr=3e-4),
     "paper": CLIPortConfig(),
 }
