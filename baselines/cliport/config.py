@@ -95,14 +95,16 @@ TINY_VISION = {"hidden_size": 32, "num_hidden_layers": 1, "num_attention_heads":
 # The CPU preset (docs/cliport.md lists each change from `paper` and why): no pretrained
 # CLIP weights here, so the semantic stream is CLIP's ViT architecture, small, trained whole
 # from random weights (a frozen random tower would only add noise); the sentence encoder is
-# the bundled MiniLM, frozen and cached per instruction; the streams work at 112 px (the
-# heatmaps come back at 224); narrow streams; one rotation, since the harness's actions
-# carry no gripper yaw (the label is always the unrotated bin); 12 epochs. Sized for about
-# 40 minutes of training on 2 idle cores, and under the hour even if the second core gave
-# no speed-up (docs/cliport.md, "Speed", gives the measurements); streams 16 wide at full
-# resolution cost 1.35 times as much per step.
+# the bundled MiniLM, frozen and cached per instruction; narrow streams working at 96 px
+# (the heatmaps come back at 224; the 29 px crop is about CLIPort's 64 px at 224); one rotation,
+# since the harness's actions carry no gripper yaw (the label is always the unrotated bin).
+# 15 epochs are about 2,100 steps, a hundredth of CLIPort's, hence lr 1e-3 (on a fixed
+# batch of real samples it lowered both losses several times faster than 3e-4), with the
+# gradient norm clipped at 1 against the spikes it showed there. Sized for about 35 to 40
+# minutes of training on 2 idle cores, under the hour even if the second core gave no
+# speed-up (docs/cliport.md, "Speed": 112 px streams cost 1.4 times as much per step).
 SMALL_VISION = {"hidden_size": 128, "num_hidden_layers": 2, "num_attention_heads": 4,
-                "intermediate_size": 512, "image_size": 112, "patch_size": 16}
+                "intermediate_size": 512, "image_size": 96, "patch_size": 16}
 
 PRESETS: dict[str, CLIPortConfig] = {
     "tiny": CLIPortConfig(vision_model="", vision_config=TINY_VISION, vision_train="full",
@@ -112,9 +114,9 @@ PRESETS: dict[str, CLIPortConfig] = {
                           n_rotations=4, transport_dim=2, epochs=1, batch_size=4, lr=1e-3,
                           val_fraction=0.0),
     "small": CLIPortConfig(vision_model="", vision_config=SMALL_VISION, vision_train="full",
-                           text_model=MINILM, text_max_length=24, image_size=112,
+                           text_model=MINILM, text_max_length=24, image_size=96,
                            spatial_widths=[8, 16, 32, 64, 128],
-                           semantic_widths=[64, 32, 16, 8], crop_size=33, n_rotations=1,
-                           epochs=12, batch_size=8, lr=3e-4),
+                           semantic_widths=[64, 32, 16, 8], crop_size=29, n_rotations=1,
+                           epochs=15, batch_size=8, lr=1e-3, grad_clip=1.0),
     "paper": CLIPortConfig(),
 }

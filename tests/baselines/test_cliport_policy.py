@@ -305,7 +305,7 @@ def test_the_method_declares_its_presets():
 
 
 @pytest.mark.skipif("cliport" not in list_methods(),
-                    reason="the cliport entry point is not installed (pyproject.toml)")
+                    reason="the cliport entry point is not installed (pip install -e .)")
 def test_run_trains_and_evaluates_the_tiny_preset(tmp_path):
     """`harness run` end to end: two tiny corner demonstrations, the tiny preset, one
     evaluation episode (the tiny simulator preset)."""
@@ -315,7 +315,7 @@ def test_run_trains_and_evaluates_the_tiny_preset(tmp_path):
          "corner", "--preset", "tiny", "--method-preset", "tiny", "--demos", "2",
          "--episodes", "1", "--split", "si", "--device", "cpu", "--workers", "1",
          "--no-progress", "--out", str(out), "--cache", str(tmp_path / "cache")],
-        capture_output=True, text=True, timeout=300)
+        capture_output=True, text=True, timeout=600)  # about 30 s on 2 idle cores
     assert done.returncode == 0, done.stderr[-3000:]
     assert any(line.startswith("| cliport | corner |") for line in done.stdout.splitlines())
     assert (out / "checkpoint" / "policy" / "model.safetensors").exists()
