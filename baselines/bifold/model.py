@@ -18,8 +18,8 @@ import torch
 from torch import nn
 
 from baselines.bifold.config import BiFoldConfig
-from baselines.bifold.decoder import HeatmapDecoder
 from baselines.bifold.towers import load_text_tower, load_vision_tower
+from baselines.common.decoder import HeatmapDecoder
 from baselines.common.fusion import fusion_encoder
 from baselines.common.text import TextEncoder, hidden_size
 

@@ -21,8 +21,7 @@ from baselines.common.checkpoint import load_checkpoint, read_checkpoint
 from baselines.common.data import DemoTorchDataset
 from baselines.common.heatmaps import gaussian_targets
 from baselines.common.policy import POLICY_DIR
-from baselines.common.trainer import seed_everything, train
-from harness.jsonvalues import parameters_digest
+from baselines.common.trainer import seed_everything, train_method
 
 RIGHT = 1  # the acting arm's row in the dataset's per-arm labels ("left", "right")
 
@@ -70,14 +69,11 @@ def train_policy(dataset: Any, config: BiFoldConfig, context_frames: int, out_di
                  seed: int, device: str) -> BiFoldPolicy:
     """Train with the shared trainer; a killed training resumes from its last epoch."""
     model = build_model(config, context_frames, seed)
-    train_ds, val_ds = datasets(dataset, config, context_frames, seed)
-    digest = parameters_digest(dataset.parameters)
-    result = train(model, loss_function(config), train_ds, val_ds if len(val_ds) else None,
-                   config.trainer_config(seed, device), out_dir, data_digest=digest,
-                   model_config=model_config(config, context_frames), resume=True)
-    load_checkpoint(result.checkpoint, model)
-    return BiFoldPolicy(model.cpu(), model_config(config, context_frames), digest,
-                        result.epochs_completed)
+    digest, epochs = train_method(model, loss_function(config),
+                                  datasets(dataset, config, context_frames, seed), dataset,
+                                  config.trainer_config(seed, device),
+                                  model_config(config, context_frames), out_dir)
+    return BiFoldPolicy(model.cpu(), model_config(config, context_frames), digest, epochs)
 
 
 def build_policy(config: BiFoldConfig, context_frames: int, seed: int) -> BiFoldPolicy:

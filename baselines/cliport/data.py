@@ -12,30 +12,14 @@ from __future__ import annotations
 
 from typing import Any
 
-from torch.utils.data import Dataset
-
 from baselines.cliport.inputs import network_inputs
-from baselines.common.data import DemoTorchDataset
-from harness.camera import Camera
+from baselines.common.data import SampleView
 
 
-class CLIPortSamples(Dataset):
+class CLIPortSamples(SampleView):
     """A DemoTorchDataset's samples with CLIPort's inputs."""
-
-    def __init__(self, base: DemoTorchDataset) -> None:
-        self.base = base
-
-    def __len__(self) -> int:
-        return len(self.base)
-
-    def set_epoch(self, epoch: int) -> None:
-        self.base.set_epoch(epoch)
-
-    def camera(self, index: int) -> Camera:
-        d, e, _ = self.base.samples[index]
-        return Camera(**self.base.episode(d, e).camera)
 
     def __getitem__(self, index: int) -> dict[str, Any]:
         sample = self.base[index]
-        camera = self.camera(index % len(self))
+        camera = self.camera(index)
         return {**sample, **network_inputs(sample["rgb"], sample["depth"], camera)}

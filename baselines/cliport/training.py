@@ -24,10 +24,9 @@ from baselines.cliport.data import CLIPortSamples
 from baselines.cliport.model import CLIPortModel
 from baselines.cliport.policy import CLIPortPolicy
 from baselines.common.checkpoint import load_checkpoint, read_checkpoint
-from baselines.common.data import DemoTorchDataset
+from baselines.common.data import split_views
 from baselines.common.policy import POLICY_DIR
-from baselines.common.trainer import seed_everything, train
-from harness.jsonvalues import parameters_digest
+from baselines.common.trainer import seed_everything, train_method
 
 RIGHT = 1  # the acting arm's row in the dataset's per-arm labels ("left", "right")
 
@@ -70,24 +69,19 @@ def loss_function(config: CLIPortConfig):
 def datasets(dataset: Any, config: CLIPortConfig, seed: int
              ) -> tuple[CLIPortSamples, CLIPortSamples]:
     """(train, validation) splits, by episode, with the shared augmentation on train."""
-    common = dict(context_frames=0, seed=seed, val_fraction=config.val_fraction)
-    return (CLIPortSamples(DemoTorchDataset(dataset, augment=config.augment, split="train",
-                                            **common)),
-            CLIPortSamples(DemoTorchDataset(dataset, augment=False, split="val", **common)))
+    return split_views(dataset, CLIPortSamples, augment=config.augment,
+                       val_fraction=config.val_fraction, seed=seed)
 
 
 def train_policy(dataset: Any, config: CLIPortConfig, out_dir: Path, seed: int,
                  device: str) -> CLIPortPolicy:
     """Train with the shared trainer; a killed training resumes from its last epoch."""
     model = build_model(config, seed)
-    train_ds, val_ds = datasets(dataset, config, seed)
-    digest = parameters_digest(dataset.parameters)
-    result = train(model, loss_function(config), train_ds, val_ds if len(val_ds) else None,
-                   config.trainer_config(seed, device), out_dir, data_digest=digest,
-                   model_config=asdict(config), resume=True)
-    load_checkpoint(result.checkpoint, model)
+    digest, epochs = train_method(model, loss_function(config), datasets(dataset, config, seed),
+                                  dataset, config.trainer_config(seed, device), asdict(config),
+                                  out_dir)
     model.sentence.clear_cache()
-    return CLIPortPolicy(model.cpu(), asdict(config), digest, result.epochs_completed)
+    return CLIPortPolicy(model.cpu(), asdict(config), digest, epochs)
 
 
 def build_policy(config: CLIPortConfig, seed: int) -> CLIPortPolicy:

@@ -1,5 +1,6 @@
 """What every learned method shares: config options, the text tower, the fusion transformer,
-heatmaps, augmentation, checkpoints, the trainer and the policy skeleton.
+the heatmap decoder, heatmaps, augmentation, checkpoints, the trainer and the policy
+skeleton.
 
 Torch-only: this package imports torch, numpy, safetensors, transformers (the text tower),
 the standard library and `harness.data`, `harness.types`, `harness.camera`, the
@@ -16,9 +17,13 @@ Submodules are imported explicitly (`from baselines.common.heatmaps import ...`)
                  convention: (u, v) = (column, row), pixel centres at +0.5)
     augment      rotation and shift of an image stack with its pixel labels, seeded
     checkpoint   save_checkpoint / read_checkpoint / load_checkpoint (safetensors)
-    trainer      TrainerConfig, train(): seeded loop, resume, CSV/TensorBoard logs
+    trainer      TrainerConfig, train(): seeded loop, resume, CSV/TensorBoard logs;
+                 train_method(): train, resume and load as every method's train_policy
     data         DemoTorchDataset: training steps as evaluation's observations, mixed
-                 tasks, context and subgoal windows, augmentation, validation split
+                 tasks, context and subgoal windows, augmentation, validation split;
+                 SampleView and split_views: a method's per-sample view of it
+    decoder      HeatmapDecoder: BiFold's 1x1-conv head with x2 upsampling, which Deng,
+                 Foldsformer and BiFold share
     options      TrainingOptions, TextOptions, FusionOptions: the config fields every
                  method's config inherits (plain data, no torch)
     text         the text tower: loading (HF id, local dir, bundled MiniLM, random) and

@@ -44,6 +44,7 @@ import torch
 from torch.utils.data import Dataset
 
 from baselines.common.augment import draw_transform, transform_images, transform_points
+from harness.camera import Camera
 from harness.data import DemoDataset, DemoEpisode
 from harness.demo_observations import demo_observation
 
@@ -207,6 +208,35 @@ class DemoTorchDataset(Dataset):
             out["subgoals"] = torch.from_numpy(stacked)
             out["subgoals_valid"] = torch.arange(self.max_steps) < len(goals)
         return out
+
+
+class SampleView(Dataset):
+    """A method's view of a DemoTorchDataset: the shared samples, turned by the subclass's
+    `__getitem__` into what its network reads. Deng, CLIPort and Foldsformer wrap the
+    same dataset the same way; only the per-sample conversion differs."""
+
+    def __init__(self, base: DemoTorchDataset) -> None:
+        self.base = base
+
+    def __len__(self) -> int:
+        return len(self.base)
+
+    def set_epoch(self, epoch: int) -> None:
+        self.base.set_epoch(epoch)
+
+    def camera(self, index: int) -> Camera:
+        """The camera of sample `index`'s episode (indices wrap, as the base's do)."""
+        d, e, _ = self.base.samples[index % len(self)]
+        return Camera(**self.base.episode(d, e).camera)
+
+
+def split_views(dataset: Any, view: Any, *, augment: bool, val_fraction: float, seed: int,
+                **options: Any) -> tuple[Any, Any]:
+    """(train, validation) `view`s of `dataset`, split by episode, the shared augmentation
+    on train only; `options` go to both DemoTorchDatasets (e.g. with_subgoals)."""
+    common = dict(context_frames=0, seed=seed, val_fraction=val_fraction, **options)
+    return (view(DemoTorchDataset(dataset, augment=augment, split="train", **common)),
+            view(DemoTorchDataset(dataset, augment=False, split="val", **common)))
 
 
 def _chw(rgb: np.ndarray) -> torch.Tensor:

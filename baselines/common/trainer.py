@@ -53,7 +53,7 @@ from baselines.common.checkpoint import (
     read_checkpoint,
     save_checkpoint,
 )
-from harness.jsonvalues import differing_keys, jsonable
+from harness.jsonvalues import differing_keys, jsonable, parameters_digest
 
 __all__ = ["LOG_COLUMNS", "TrainResult", "TrainerConfig", "TrainingError", "seed_everything",
            "to_device", "train"]
@@ -415,3 +415,19 @@ def _train_epoch(model: torch.nn.Module, loss_fn: LossFn, optimizer: torch.optim
     bar.close()
     return epoch_total / max(epoch_count, 1)
 
+
+
+def train_method(model: torch.nn.Module, loss_fn: LossFn, datasets: tuple[Dataset, Dataset],
+                 demos: Any, config: TrainerConfig, model_config: Mapping[str, Any],
+                 out_dir: str | os.PathLike) -> tuple[str, int]:
+    """What every learned method's `train_policy` does around `train`: resume in
+    `out_dir`, keyed by the demonstrations' parameters digest and `model_config`, validate
+    when the validation split has samples, then load the finished weights into `model`.
+    Returns (data digest, epochs completed), which the policy records."""
+    train_dataset, val_dataset = datasets
+    digest = parameters_digest(demos.parameters)
+    result = train(model, loss_fn, train_dataset, val_dataset if len(val_dataset) else None,
+                   config, out_dir, data_digest=digest, model_config=model_config,
+                   resume=True)
+    load_checkpoint(result.checkpoint, model)
+    return digest, result.epochs_completed

@@ -17,9 +17,8 @@ from typing import Any
 
 import numpy as np
 import torch
-from torch.utils.data import Dataset
 
-from baselines.common.data import DemoTorchDataset
+from baselines.common.data import DemoTorchDataset, SampleView
 from baselines.deng.config import DengConfig
 from baselines.deng.points import (
     depth_channels,
@@ -39,26 +38,15 @@ def graph_inputs(depth: np.ndarray, mask: np.ndarray, camera: Camera, config: De
     return depth_channels(depth, mask, camera), padded, valid
 
 
-class DengSamples(Dataset):
+class DengSamples(SampleView):
     """A DemoTorchDataset's samples with the graph's inputs and pick-point labels."""
 
     def __init__(self, base: DemoTorchDataset, config: DengConfig) -> None:
-        self.base = base
+        super().__init__(base)
         self.config = config
-
-    def __len__(self) -> int:
-        return len(self.base)
-
-    def set_epoch(self, epoch: int) -> None:
-        self.base.set_epoch(epoch)
-
-    def camera(self, index: int) -> Camera:
-        d, e, _ = self.base.samples[index]
-        return Camera(**self.base.episode(d, e).camera)
 
     def __getitem__(self, index: int) -> dict[str, Any]:
         sample = self.base[index]
-        index %= len(self)
         camera = self.camera(index)
         depth, mask = sample["depth"].numpy(), sample["mask"].numpy()
         depth_input, points, valid = graph_inputs(depth, mask, camera, self.config)

@@ -12,7 +12,7 @@ GNN embedding. Heads, one pair per arm:
 
     pick    a LayerNorm + linear score per graph node: (B, arms, N) logits, padded
             nodes at -1e4 (classification over the sampled points)
-    place   BiFold's 1x1-conv decoder (baselines/bifold/decoder.py, the same head as
+    place   BiFold's 1x1-conv decoder (baselines/common/decoder.py, the same head as
             Deng's ConvDecoder) on the patch tokens: (B, arms, H, W) logits
 """
 
@@ -22,7 +22,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from baselines.bifold.decoder import HeatmapDecoder
+from baselines.common.decoder import HeatmapDecoder
 from baselines.common.fusion import fusion_encoder
 from baselines.deng.config import DengConfig
 from baselines.deng.gnn import EdgeGNN, load_encoder

@@ -17,15 +17,14 @@ import torch.nn.functional as F
 from torch import nn
 
 from baselines.common.checkpoint import load_checkpoint, read_checkpoint
-from baselines.common.data import DemoTorchDataset
+from baselines.common.data import split_views
 from baselines.common.heatmaps import gaussian_targets
 from baselines.common.policy import POLICY_DIR
-from baselines.common.trainer import seed_everything, train
+from baselines.common.trainer import seed_everything, train_method
 from baselines.deng.config import DengConfig
 from baselines.deng.data import DengSamples
 from baselines.deng.model import DengModel
 from baselines.deng.policy import DengPolicy
-from harness.jsonvalues import parameters_digest
 
 RIGHT = 1  # the right arm's row in the dataset's per-arm labels ("left", "right")
 
@@ -74,25 +73,19 @@ def loss_function(config: DengConfig):
 
 def datasets(dataset: Any, config: DengConfig, seed: int) -> tuple[DengSamples, DengSamples]:
     """(train, validation) splits, by episode, with the shared augmentation on train."""
-    common = dict(context_frames=0, seed=seed, val_fraction=config.val_fraction)
-    return (DengSamples(DemoTorchDataset(dataset, augment=config.augment, split="train",
-                                         **common), config),
-            DengSamples(DemoTorchDataset(dataset, augment=False, split="val", **common),
-                        config))
+    return split_views(dataset, lambda base: DengSamples(base, config), augment=config.augment,
+                       val_fraction=config.val_fraction, seed=seed)
 
 
 def train_policy(dataset: Any, config: DengConfig, out_dir: Path, seed: int,
                  device: str) -> DengPolicy:
     """Train with the shared trainer; a killed training resumes from its last epoch."""
     model = build_model(config, seed)
-    train_ds, val_ds = datasets(dataset, config, seed)
-    digest = parameters_digest(dataset.parameters)
-    result = train(model, loss_function(config), train_ds, val_ds if len(val_ds) else None,
-                   config.trainer_config(seed, device), out_dir, data_digest=digest,
-                   model_config=asdict(config), resume=True)
-    load_checkpoint(result.checkpoint, model)
+    digest, epochs = train_method(model, loss_function(config), datasets(dataset, config, seed),
+                                  dataset, config.trainer_config(seed, device), asdict(config),
+                                  out_dir)
     model.text.clear_cache()
-    return DengPolicy(model.cpu(), asdict(config), digest, result.epochs_completed)
+    return DengPolicy(model.cpu(), asdict(config), digest, epochs)
 
 
 def build_policy(config: DengConfig, seed: int) -> DengPolicy:

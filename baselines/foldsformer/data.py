@@ -19,42 +19,29 @@ from __future__ import annotations
 from typing import Any
 
 import torch
-from torch.utils.data import Dataset
 
-from baselines.common.data import DemoTorchDataset
+from baselines.common.data import DemoTorchDataset, SampleView
 from baselines.foldsformer.config import FoldsformerConfig
 from baselines.foldsformer.inputs import frame_stack
-from harness.camera import Camera
 
 KEYS = ("mask", "pick_px", "place_px", "arm_active", "task", "step")
 
 
-class FoldsformerSamples(Dataset):
+class FoldsformerSamples(SampleView):
     """A DemoTorchDataset's samples as Foldsformer's frame stacks and labels."""
 
     def __init__(self, base: DemoTorchDataset, config: FoldsformerConfig) -> None:
         if not base.with_subgoals:
             raise ValueError("FoldsformerSamples needs a DemoTorchDataset built with "
                              "with_subgoals=True")
-        self.base = base
+        super().__init__(base)
         self.config = config
-
-    def __len__(self) -> int:
-        return len(self.base)
-
-    def set_epoch(self, epoch: int) -> None:
-        self.base.set_epoch(epoch)
-
-    def eye_height(self, index: int) -> float:
-        d, e, _ = self.base.samples[index]
-        return Camera(**self.base.episode(d, e).camera).eye_height
 
     def __getitem__(self, index: int) -> dict[str, Any]:
         sample = self.base[index]
-        index %= len(self)
         goals = sample["subgoals"][sample["subgoals_valid"]].numpy()
         frames, valid = frame_stack(sample["depth"].numpy(), list(goals),
-                                    self.eye_height(index), self.config.height_scale_m,
+                                    self.camera(index).eye_height, self.config.height_scale_m,
                                     self.config.subgoal_slots)
         return {"frames": torch.from_numpy(frames), "frames_valid": torch.from_numpy(valid),
                 **{k: sample[k] for k in KEYS}}

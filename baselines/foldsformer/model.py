@@ -16,7 +16,7 @@ then runs, pre-norm and residual, as the paper's block does (docs/foldsformer.md
 
 After a final LayerNorm, the current frame's tokens and the final goal's (the last filled
 subgoal slot) are concatenated per patch, and two decoders, BiFold's 1x1-convolution
-heatmap head (baselines/bifold/decoder.py, the same layout as Foldsformer's: 1x1
+heatmap head (baselines/common/decoder.py, the same layout as Foldsformer's: 1x1
 convolutions with x2 bilinear upsampling), give the pick and place logits at the input's
 resolution. Attention is torch's nn.MultiheadAttention.
 """
@@ -27,7 +27,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from baselines.bifold.decoder import HeatmapDecoder
+from baselines.common.decoder import HeatmapDecoder
 from baselines.foldsformer.config import FoldsformerConfig
 
 

@@ -16,15 +16,14 @@ import torch.nn.functional as F
 from torch import nn
 
 from baselines.common.checkpoint import load_checkpoint, read_checkpoint
-from baselines.common.data import DemoTorchDataset
+from baselines.common.data import split_views
 from baselines.common.heatmaps import gaussian_targets
 from baselines.common.policy import POLICY_DIR
-from baselines.common.trainer import seed_everything, train
+from baselines.common.trainer import seed_everything, train_method
 from baselines.foldsformer.config import FoldsformerConfig
 from baselines.foldsformer.data import FoldsformerSamples
 from baselines.foldsformer.model import FoldsformerModel
 from baselines.foldsformer.policy import FoldsformerPolicy
-from harness.jsonvalues import parameters_digest
 
 RIGHT = 1  # the acting arm's row in the dataset's per-arm labels ("left", "right")
 
@@ -58,25 +57,19 @@ def loss_function(config: FoldsformerConfig):
 def datasets(dataset: Any, config: FoldsformerConfig, seed: int
              ) -> tuple[FoldsformerSamples, FoldsformerSamples]:
     """(train, validation) splits, by episode, with the shared augmentation on train."""
-    common = dict(context_frames=0, with_subgoals=True, seed=seed,
-                  val_fraction=config.val_fraction)
-    return (FoldsformerSamples(DemoTorchDataset(dataset, augment=config.augment,
-                                                split="train", **common), config),
-            FoldsformerSamples(DemoTorchDataset(dataset, augment=False, split="val",
-                                                **common), config))
+    return split_views(dataset, lambda base: FoldsformerSamples(base, config),
+                       augment=config.augment, val_fraction=config.val_fraction, seed=seed,
+                       with_subgoals=True)
 
 
 def train_policy(dataset: Any, config: FoldsformerConfig, out_dir: Path, seed: int,
                  device: str) -> FoldsformerPolicy:
     """Train with the shared trainer; a killed training resumes from its last epoch."""
     model = build_model(config, seed)
-    train_ds, val_ds = datasets(dataset, config, seed)
-    digest = parameters_digest(dataset.parameters)
-    result = train(model, loss_function(config), train_ds, val_ds if len(val_ds) else None,
-                   config.trainer_config(seed, device), out_dir, data_digest=digest,
-                   model_config=asdict(config), resume=True)
-    load_checkpoint(result.checkpoint, model)
-    return FoldsformerPolicy(model.cpu(), asdict(config), digest, result.epochs_completed)
+    digest, epochs = train_method(model, loss_function(config), datasets(dataset, config, seed),
+                                  dataset, config.trainer_config(seed, device), asdict(config),
+                                  out_dir)
+    return FoldsformerPolicy(model.cpu(), asdict(config), digest, epochs)
 
 
 def build_policy(config: FoldsformerConfig, seed: int) -> FoldsformerPolicy:

@@ -8,8 +8,8 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("transformers")
 
 from baselines.bifold.config import PRESETS, BiFoldConfig  # noqa: E402
-from baselines.bifold.decoder import decoder_channels  # noqa: E402
 from baselines.bifold.training import build_model  # noqa: E402
+from baselines.common.decoder import decoder_channels  # noqa: E402
 
 
 @pytest.mark.parametrize("frames", [3, 0], ids=["bifold", "bifold_no_context"])
