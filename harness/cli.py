@@ -397,31 +397,33 @@ def _stdout_closed() -> int:
 
 def main(argv: list[str] | None = None) -> int:
     from harness.data import DatasetError
+    from harness.progress import progress_hidden
 
     args = build_parser().parse_args(argv)
     evaluated: list[tuple[dict, Path]] = []
     try:
-        if args.command == "list":
-            cmd_list()
-        elif args.command == "demos":
-            cmd_demos(args)
-        elif args.command == "train":
-            cmd_train(args)
-        elif args.command == "eval":
-            evaluated = cmd_eval(args, args.checkpoint)
-        elif args.command == "render":
-            cmd_render(args)
-        elif args.command == "run":
-            evaluated = cmd_run(args)
-        elif args.command == "table":
-            from harness.table_cli import cmd_table
-            cmd_table(args)
-        elif args.command == "chart":
-            from harness.charts import cmd_chart
-            cmd_chart(args)
-        elif args.command in ("export-softgym", "import-softgym"):
-            from harness.compat.softgym.cli import run as run_softgym
-            run_softgym(args)
+        with progress_hidden(getattr(args, "no_progress", False)):
+            if args.command == "list":
+                cmd_list()
+            elif args.command == "demos":
+                cmd_demos(args)
+            elif args.command == "train":
+                cmd_train(args)
+            elif args.command == "eval":
+                evaluated = cmd_eval(args, args.checkpoint)
+            elif args.command == "render":
+                cmd_render(args)
+            elif args.command == "run":
+                evaluated = cmd_run(args)
+            elif args.command == "table":
+                from harness.table_cli import cmd_table
+                cmd_table(args)
+            elif args.command == "chart":
+                from harness.charts import cmd_chart
+                cmd_chart(args)
+            elif args.command in ("export-softgym", "import-softgym"):
+                from harness.compat.softgym.cli import run as run_softgym
+                run_softgym(args)
         sys.stdout.flush()
     except BrokenPipeError:
         return _stdout_closed()

@@ -116,7 +116,9 @@ class RolloutResult:
         return self.diverged is None and self.method_error is None
 
 
-def _make_policy(method: Method, spec: RolloutSpec) -> Policy:
+def make_policy(method: Method, spec: RolloutSpec) -> Policy:
+    """The episode's policy: loaded from its checkpoint, or built from its config (the
+    rollout pictures of harness/render_rollout.py build theirs the same way)."""
     if spec.checkpoint is not None:
         return method.load(spec.checkpoint, seed=spec.plan.seed)
     return method.build(spec.method_config, seed=spec.plan.seed)
@@ -135,7 +137,7 @@ def rollout(spec: RolloutSpec) -> RolloutResult:
     elsewhere; the method's policy is built (or loaded) here, for this episode."""
     method = get_method(spec.method)
     try:
-        policy = _make_policy(method, spec)
+        policy = make_policy(method, spec)
         policy.reset()
     except Exception as exc:  # the method's bug: recorded, and the run goes on
         return RolloutResult(initial_positions=np.zeros((0, 3)), steps=[],

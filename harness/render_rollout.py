@@ -30,7 +30,7 @@ from harness.episodes import (
     RolloutResult,
     RolloutSpec,
     StepOutcome,
-    _make_policy,
+    make_policy,
     rollout,
     run_episode,
 )
@@ -87,7 +87,7 @@ def rollout_with_heatmaps(spec: RolloutSpec) -> tuple[RolloutResult, dict[int, A
     method = get_method(spec.method)
     heatmaps: dict[int, Any] = {}
     try:
-        policy = _make_policy(method, spec)
+        policy = make_policy(method, spec)
         policy.reset()
     except Exception as exc:
         return RolloutResult(initial_positions=np.zeros((0, 3)), steps=[],
@@ -128,7 +128,7 @@ def checked_heatmaps(method: str, value: Any) -> Heatmaps | None:
 
 def _require_hook(method: Method, name: str, spec: RolloutSpec) -> None:
     """Refuse --heatmaps before any simulation when the method's policy has no hook."""
-    policy = _make_policy(method, spec)
+    policy = make_policy(method, spec)
     if not has_heatmap_hook(policy):
         raise ValueError(f"method {name!r} gives no heatmaps (its policy "
                          f"{type(policy).__name__} does not implement "

@@ -54,6 +54,7 @@ from baselines.common.checkpoint import (
     save_checkpoint,
 )
 from harness.jsonvalues import differing_keys, jsonable, parameters_digest
+from harness.progress import progress_enabled
 
 __all__ = ["LOG_COLUMNS", "TrainResult", "TrainerConfig", "TrainingError", "seed_everything",
            "to_device", "train"]
@@ -386,8 +387,9 @@ def _train_epoch(model: torch.nn.Module, loss_fn: LossFn, optimizer: torch.optim
     model.train()
     epoch_total, epoch_count = 0.0, 0
     window_total, window_steps = 0.0, 0
-    bar = tqdm(loader, desc=f"epoch {epoch}/{config.epochs}", disable=not config.progress,
-               leave=False, file=sys.stderr, dynamic_ncols=True)
+    shown = config.progress and progress_enabled()  # `--no-progress` hides every method's bar
+    bar = tqdm(loader, desc=f"epoch {epoch}/{config.epochs}", disable=not shown, leave=False,
+               file=sys.stderr, dynamic_ncols=True)
     for i, batch in enumerate(bar, start=1):
         step = (epoch - 1) * steps_per_epoch + i
         n = _batch_size(batch) or 1

@@ -20,6 +20,7 @@ from baselines.common.trainer import (  # noqa: E402
     seed_everything,
     train,
 )
+from harness.progress import progress_hidden  # noqa: E402
 
 CONFIG = TrainerConfig(epochs=2, batch_size=8, lr=1e-2, seed=3, device="cpu", log_every=2,
                        progress=False)
@@ -175,3 +176,10 @@ def test_more_epochs_resume_also_where_the_method_config_mirrors_them(tmp_path):
     with pytest.raises(TrainingError, match=r"model\.width"):
         train(_model(), _loss, train_ds, val_ds, replace(CONFIG, epochs=3), tmp_path,
               data_digest="digest-1", model_config={"width": 5, "epochs": 3}, resume=True)
+
+
+@pytest.mark.parametrize("hidden", [False, True])
+def test_no_progress_hides_the_bar_of_a_method_that_asked_for_one(tmp_path, capsys, hidden):
+    with progress_hidden(hidden):  # what `harness ... --no-progress` wraps its work in
+        _run(tmp_path, replace(CONFIG, epochs=1, progress=True))
+    assert ("epoch 1/1" in capsys.readouterr().err) is not hidden
