@@ -10,12 +10,15 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
 from tasks import list_tasks
 
 pytest.importorskip("torch")
+
+REPO = Path(__file__).resolve().parents[2]
 
 
 def _harness(*args: str, env: dict) -> subprocess.CompletedProcess:
@@ -50,6 +53,28 @@ def test_run_all_trains_once_and_evaluates_the_same_with_any_workers(tmp_path, s
         assert a["splits"] == b["splits"], task
         assert a["splits"]["si"]["steps"] > 0
         assert _records(tmp_path / "w1" / task) == _records(tmp_path / "w2" / task)
+    _check_heldout_accuracy(ckpt, plugin_env)
+
+
+def _check_heldout_accuracy(checkpoint, env) -> None:
+    """benchmarks/heldout_accuracy.py measures the checkpoint on its own validation
+    episodes: one row per held-out task, then the row of all of them."""
+    from baselines.common.data import validation_episodes
+    from harness.data import DemoDataset
+
+    done = subprocess.run([sys.executable, str(REPO / "benchmarks" / "heldout_accuracy.py"),
+                           str(checkpoint)], capture_output=True, text=True, env=env)
+    assert done.returncode == 0, done.stderr
+    training = json.loads((checkpoint / "training.json").read_text())
+    dataset = DemoDataset(training["dataset"])
+    held = validation_episodes(sorted({(0, e) for e, _ in dataset.training_steps}),
+                               training["config"]["val_fraction"], training["seed"])
+    steps = sum(1 for e, _ in dataset.training_steps if (0, e) in held)
+    rows = {line.split("|")[1].strip(): line.split("|")[2].strip()
+            for line in done.stdout.splitlines() if line.startswith("| ") and "---" not in line}
+    assert rows.pop("task") == "steps"
+    assert rows.pop("all") == str(steps) and steps > 0
+    assert set(rows) == {dataset.episode(e).task for _, e in held}
 
 
 def _records(out) -> list[dict]:

@@ -1,0 +1,100 @@
+"""How far a trained checkpoint's picks and places land from the demonstrator's, per task,
+on the demonstration episodes its training held out for validation.
+
+Why: a success rate says that a fold failed, not whether the pick or the place was wrong,
+nor by how much. On the default camera a pixel is about 3.7 mm of table, and a Triangle step
+needs its place within 1 to 2 cm to pass the 12.5 mm threshold (results/README.md, "Where
+the picks and places land"): a table of pixel errors per task says which head to work on.
+
+The observations are the ones evaluation would give at those steps
+(`harness.demo_observations.demo_observation`), so no simulator runs; the held-out episodes
+are the trainer's own validation split (`baselines.common.data.validation_episodes`, the
+seed and fraction from the checkpoint), so none of them was trained on.
+
+    python benchmarks/heldout_accuracy.py runs/deng-all-small/checkpoint
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from baselines.common.data import validation_episodes
+from harness.data import DemoDataset
+from harness.demo_observations import demo_observation
+from harness.methods.registry import get_method
+
+WITHIN_PX = (2, 4, 8)  # about 0.7, 1.5 and 3 cm of table on the default camera
+
+
+def _training(checkpoint: Path) -> dict:
+    path = checkpoint / "training.json"
+    if not path.exists():
+        raise SystemExit(f"heldout_accuracy: {checkpoint} has no training.json; give the "
+                         "directory `harness train --out` wrote")
+    return json.loads(path.read_text())
+
+
+def _row(task: str, pick: list[float], place: list[float]) -> str:
+    def cells(errors: list[float]) -> str:
+        e = np.asarray(errors)
+        within = " / ".join(f"{100 * np.mean(e <= px):.0f}" for px in WITHIN_PX)
+        return f"{np.median(e):.1f} | {e.mean():.1f} | {within}"
+    return f"| {task} | {len(pick)} | {cells(pick)} | {cells(place)} |"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("checkpoint", type=Path, help="a `harness train` output directory")
+    parser.add_argument("--dataset", type=Path, default=None,
+                        help="the demonstrations (default: the one training.json names)")
+    args = parser.parse_args(argv)
+    training = _training(args.checkpoint)
+    method = get_method(training["method"])
+    policy = method.load(args.checkpoint, seed=0)
+    dataset = DemoDataset(args.dataset or training["dataset"])
+    val_fraction = float(training["config"].get("val_fraction", 0.0))
+    taught = sorted({(0, e) for e, _ in dataset.training_steps})
+    held_out = sorted(e for _, e in validation_episodes(taught, val_fraction,
+                                                        int(training["seed"])))
+    if not held_out:
+        print(f"heldout_accuracy: the checkpoint held out no episodes (val_fraction "
+              f"{val_fraction}); nothing to measure", file=sys.stderr)
+        return 2
+    taught_steps = defaultdict(list)
+    for e, s in dataset.training_steps:
+        taught_steps[e].append(s)
+    pick_err: dict[str, list[float]] = defaultdict(list)
+    place_err: dict[str, list[float]] = defaultdict(list)
+    for index in held_out:
+        episode = dataset.episode(index)
+        policy.reset()
+        for step in taught_steps[index]:
+            demo = episode.steps[step]
+            action = policy.act(demo_observation(episode, step, method.context_frames))
+            acted = action.arms()[demo.arm]
+            pick_err[episode.task].append(float(np.linalg.norm(
+                np.subtract(acted.pick, demo.pick_px))))
+            place_err[episode.task].append(float(np.linalg.norm(
+                np.subtract(acted.place, demo.place_px))))
+    print(f"{training['method']} ({args.checkpoint}): {len(held_out)} held-out episodes, "
+          f"pixel distance of the pick and of the place to the demonstrator's")
+    within = " / ".join(f"<={px}" for px in WITHIN_PX)
+    print(f"| task | steps | pick median px | pick mean px | pick % {within} px "
+          f"| place median px | place mean px | place % {within} px |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    for task in sorted(pick_err):
+        print(_row(task, pick_err[task], place_err[task]))
+    every_pick = [e for errors in pick_err.values() for e in errors]
+    every_place = [e for errors in place_err.values() for e in errors]
+    print(_row("all", every_pick, every_place))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
