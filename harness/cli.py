@@ -308,6 +308,7 @@ def cmd_train(args: argparse.Namespace) -> Path:
     """Train on `--dataset`, or on the (cached) demonstrations of `--task` (one or all)."""
     from harness.data import DemoDataset
     from harness.records import write_json_atomic
+    from harness.timings import record_training_sitting
 
     config = _method_config(args)  # a bad key is refused before any demonstration is made
     dataset = args.dataset
@@ -321,11 +322,9 @@ def cmd_train(args: argparse.Namespace) -> Path:
     started = time.monotonic()
     # the shared trainer here, or in a Ray task on a GPU node (harness/executors)
     _executor(args).train(args.method, Path(dataset), config, out, args.seed, args.device)
-    # seconds apart from training.json, whose bytes the same seed reproduces
-    # (harness/timings.py); a resumed training times only its own part
-    write_json_atomic(out / "training_timing.json",
-                      {"train_seconds": round(time.monotonic() - started, 1),
-                       "device": args.device})
+    # seconds apart from training.json, whose bytes the same seed reproduces; each
+    # sitting (a resume, a reuse of the finished checkpoint) adds its own (harness/timings.py)
+    record_training_sitting(out, time.monotonic() - started, args.device)
     write_json_atomic(out / "training.json", {
         "method": args.method, "seed": args.seed, "method_preset": args.method_preset,
         "config": config, "device": args.device, "dataset": str(dataset),

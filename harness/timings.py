@@ -61,3 +61,29 @@ def summarise_timings(out: Path, invocation: dict[str, float]) -> dict[str, Any]
     }
     write_json_atomic(out / TIMINGS, summary)
     return summary
+
+
+TRAINING_TIMING = "training_timing.json"
+
+
+def record_training_sitting(out: Path, seconds: float, device: str) -> dict[str, Any]:
+    """Add one `harness train` invocation's wall seconds to `out/training_timing.json`.
+
+    A training is often made in several sittings: killed and resumed, or finished and then
+    reused by a later `harness run`, which loads the finished checkpoint in seconds. Each
+    sitting is kept and `train_seconds` is their sum, so a reuse never overwrites the hour
+    the training took (it did before: results/README.md, "Deng et al.").
+    """
+    path = out / TRAINING_TIMING
+    sittings: list[dict[str, Any]] = []
+    try:
+        earlier = json.loads(path.read_text(encoding="utf-8"))
+        sittings = list(earlier.get("sittings") or [
+            {"seconds": earlier["train_seconds"], "device": earlier.get("device")}])
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        pass  # none yet, or unreadable: start the list with this sitting
+    sittings.append({"seconds": round(seconds, 1), "device": device})
+    timing = {"train_seconds": round(sum(float(s["seconds"]) for s in sittings), 1),
+              "device": device, "sittings": sittings}
+    write_json_atomic(path, timing)
+    return timing

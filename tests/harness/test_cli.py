@@ -106,6 +106,16 @@ def test_plugin_package_is_listed_and_evaluated(tmp_path, shared_cache, plugin_e
     assert saved["policy"] == "mean_place" and len(saved["config"]["place_px"]) == 2
     timing = json.loads((out / "checkpoint" / "training_timing.json").read_text())
     assert timing["train_seconds"] >= 0 and timing["device"] == "auto"
+    # a second `run` reuses the finished checkpoint: its sitting adds to the first's
+    again = _harness("run", "--method", "mean_place", "--task", "corner", "--split", "ut",
+                     "--episodes", "1", "--demos", "2", "--preset", "tiny", "--out", str(out),
+                     "--cache", str(shared_cache), "--no-progress", env=env)
+    assert again.returncode == 0, again.stderr
+    reused = json.loads((out / "checkpoint" / "training_timing.json").read_text())
+    assert reused["sittings"][0]["seconds"] == timing["train_seconds"]
+    assert len(reused["sittings"]) == 2
+    assert reused["train_seconds"] == pytest.approx(
+        sum(s["seconds"] for s in reused["sittings"]), abs=0.15)
     assert json.loads((out / "summary.json").read_text())["checkpoint"] == str(out / "checkpoint")
 
     # one model on all five tasks (`train --task all`), evaluated on one task by checkpoint
