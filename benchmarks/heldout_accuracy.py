@@ -8,8 +8,8 @@ the picks and places land"): a table of pixel errors per task says which head to
 
 The observations are the ones evaluation would give at those steps
 (`harness.demo_observations.demo_observation`), so no simulator runs; the held-out episodes
-are the trainer's own validation split (`baselines.common.data.validation_episodes`, the
-seed and fraction from the checkpoint), so none of them was trained on.
+are the trainer's own validation split (`baselines.common.data.DemoTorchDataset`, split
+"val", the seed and fraction from the checkpoint), so none of them was trained on.
 
     python benchmarks/heldout_accuracy.py runs/deng-all-small/checkpoint
 """
@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from baselines.common.data import validation_episodes
+from baselines.common.data import DemoTorchDataset
 from harness.data import DemoDataset
 from harness.demo_observations import demo_observation
 from harness.methods.registry import get_method
@@ -59,16 +59,17 @@ def main(argv: list[str] | None = None) -> int:
     policy = method.load(args.checkpoint, seed=0)
     dataset = DemoDataset(args.dataset or training["dataset"])
     val_fraction = float(training["config"].get("val_fraction", 0.0))
-    taught = sorted({(0, e) for e, _ in dataset.training_steps})
-    held_out = sorted(e for _, e in validation_episodes(taught, val_fraction,
-                                                        int(training["seed"])))
-    if not held_out:
+    # the trainer's own validation split (its samples are (dataset, episode, step) keys)
+    validation = DemoTorchDataset(dataset, context_frames=0, split="val",
+                                  val_fraction=val_fraction, seed=int(training["seed"]))
+    if not validation.samples:
         print(f"heldout_accuracy: the checkpoint held out no episodes (val_fraction "
               f"{val_fraction}); nothing to measure", file=sys.stderr)
         return 2
     taught_steps = defaultdict(list)
-    for e, s in dataset.training_steps:
+    for _, e, s in validation.samples:
         taught_steps[e].append(s)
+    held_out = sorted(taught_steps)
     pick_err: dict[str, list[float]] = defaultdict(list)
     place_err: dict[str, list[float]] = defaultdict(list)
     for index in held_out:

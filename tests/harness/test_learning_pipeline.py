@@ -59,7 +59,7 @@ def test_run_all_trains_once_and_evaluates_the_same_with_any_workers(tmp_path, s
 def _check_heldout_accuracy(checkpoint, env) -> None:
     """benchmarks/heldout_accuracy.py measures the checkpoint on its own validation
     episodes: one row per held-out task, then the row of all of them."""
-    from baselines.common.data import validation_episodes
+    from baselines.common.data import DemoTorchDataset
     from harness.data import DemoDataset
 
     done = subprocess.run([sys.executable, str(REPO / "benchmarks" / "heldout_accuracy.py"),
@@ -67,14 +67,15 @@ def _check_heldout_accuracy(checkpoint, env) -> None:
     assert done.returncode == 0, done.stderr
     training = json.loads((checkpoint / "training.json").read_text())
     dataset = DemoDataset(training["dataset"])
-    held = validation_episodes(sorted({(0, e) for e, _ in dataset.training_steps}),
-                               training["config"]["val_fraction"], training["seed"])
-    steps = sum(1 for e, _ in dataset.training_steps if (0, e) in held)
+    held = DemoTorchDataset(dataset, context_frames=0, split="val",
+                            val_fraction=training["config"]["val_fraction"],
+                            seed=training["seed"]).samples  # the trainer's validation split
+    steps = len(held)
     rows = {line.split("|")[1].strip(): line.split("|")[2].strip()
             for line in done.stdout.splitlines() if line.startswith("| ") and "---" not in line}
     assert rows.pop("task") == "steps"
     assert rows.pop("all") == str(steps) and steps > 0
-    assert set(rows) == {dataset.episode(e).task for _, e in held}
+    assert set(rows) == {dataset.episode(e).task for _, e, _ in held}
 
 
 def _records(out) -> list[dict]:
