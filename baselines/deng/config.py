@@ -24,6 +24,11 @@ CLIP_TEXT = "openai/clip-vit-base-patch32"
 TEXT_TRAIN = ("frozen", "full")
 GRAPH_ENCODERS = ("end_to_end", "pretrained")
 ARMS = (1, 2)
+# "bce" is Deng et al.'s pick loss (their train.py: BCEWithLogits against a one-hot over the
+# sampled points), on the scale of the place heatmap's BCE; "cross_entropy" is a softmax
+# over the points, about 100 times larger than the place BCE, so it leaves the shared
+# fusion to the pick (README.md, "Deng et al.", gives the measurement)
+PICK_LOSSES = ("bce", "cross_entropy")
 
 
 @dataclass(frozen=True)
@@ -39,6 +44,8 @@ class DengConfig(TrainingOptions, FusionOptions, TextOptions):
     `baselines.deng.gnn.save_encoder`) and freezes them, as the paper did with its
     cloth-dynamics encoder.
     arms: pick and place heads per arm; 1 acts with the right arm (the unimanual tasks).
+    pick_loss: "bce" (Deng's: a sigmoid per valid point against the one-hot of the labelled
+    point, averaged over the valid points) or "cross_entropy" (a softmax over the points).
     """
 
     text_model: str = CLIP_TEXT
@@ -60,12 +67,14 @@ class DengConfig(TrainingOptions, FusionOptions, TextOptions):
     fusion_dim: int = 512
     arms: int = 1
     # training
-    pick_weight: float = 1.0  # the pick cross-entropy's weight against the place BCE
+    pick_loss: str = "bce"
+    pick_weight: float = 1.0  # the pick loss's weight against the place BCE
 
     def __post_init__(self) -> None:
         check_choice("text_train", self.text_train, TEXT_TRAIN)
         check_choice("graph_encoder", self.graph_encoder, GRAPH_ENCODERS)
         check_choice("arms", self.arms, ARMS)
+        check_choice("pick_loss", self.pick_loss, PICK_LOSSES)
         if self.graph_encoder == "pretrained" and not self.graph_encoder_path:
             raise ValueError("graph_encoder 'pretrained' needs graph_encoder_path (a "
                              "safetensors file of the encoder's weights)")

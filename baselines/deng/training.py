@@ -1,9 +1,9 @@
 """Training and loading Deng et al.'s model on the shared foundation (baselines/common):
 the dataset, Gaussian targets, the seeded resumable trainer and the checkpoint format.
 
-Loss: the pick's cross-entropy over each sample's valid points (the label is the point
-nearest the demonstrated pick) plus the place heatmap's BCE against the shared Gaussian
-target (sigma 5 px), per acting arm.
+Loss: the pick's loss over each sample's valid points (the label is the point nearest the
+demonstrated pick; Deng's BCE against its one-hot by default, or a cross-entropy) plus the
+place heatmap's BCE against the shared Gaussian target (sigma 5 px), per acting arm.
 """
 
 from __future__ import annotations
@@ -45,9 +45,28 @@ def forward_batch(model: nn.Module, batch: dict[str, Any]) -> tuple[torch.Tensor
                  batch["instruction"])
 
 
+def pick_loss(logits: torch.Tensor, labels: torch.Tensor, valid: torch.Tensor,
+              kind: str) -> torch.Tensor:
+    """(B,) pick loss of (B, N) point logits against (B,) labelled point indices.
+
+    "bce" is Deng et al.'s (their train.py): a sigmoid per point against the one-hot of the
+    labelled point, averaged over the sample's valid points, so that it is on the scale of
+    the place heatmap's BCE (both are a mean of per-element BCEs with one small positive
+    region). "cross_entropy" is a softmax over the points; padded points carry -1e4
+    logits, so they take no probability mass.
+    """
+    logits = logits.float()
+    if kind == "cross_entropy":
+        return F.cross_entropy(logits, labels, reduction="none")
+    one_hot = F.one_hot(labels, logits.shape[-1]).to(logits.dtype)
+    per_point = F.binary_cross_entropy_with_logits(logits, one_hot, reduction="none")
+    weights = valid.to(logits.dtype)
+    return (per_point * weights).sum(-1) / weights.sum(-1).clamp(min=1)
+
+
 def loss_function(config: DengConfig):
-    """pick_weight * cross-entropy over points + BCE of the place heatmap, averaged over
-    the acting arms of the batch (the right arm's head only, with one arm)."""
+    """pick_weight * pick loss over points + BCE of the place heatmap, averaged over the
+    acting arms of the batch (the right arm's head only, with one arm)."""
 
     def loss_fn(model: nn.Module, batch: dict[str, Any]) -> torch.Tensor:
         pick, place = forward_batch(model, batch)
@@ -58,10 +77,11 @@ def loss_function(config: DengConfig):
             labels = batch["pick_node"][:, arm].to(pick.device)
             target = gaussian_targets(batch["place_px"][:, arm].cpu(), h, w, config.sigma_px)
             target = target.to(place.device, place.dtype)
-            ce = F.cross_entropy(pick[:, head].float(), labels, reduction="none")
+            valid = batch["points_valid"].to(pick.device, torch.bool)
+            picked = pick_loss(pick[:, head], labels, valid, config.pick_loss)
             bce = F.binary_cross_entropy_with_logits(
                 place[:, head], target, reduction="none").mean((-2, -1))
-            per_sample = config.pick_weight * ce + bce
+            per_sample = config.pick_weight * picked + bce
             if active is None:
                 total = total + per_sample.mean()
             else:

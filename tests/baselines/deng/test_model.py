@@ -14,7 +14,12 @@ torch = pytest.importorskip("torch")
 from baselines.deng.config import PRESETS, DengConfig  # noqa: E402
 from baselines.deng.gnn import save_encoder  # noqa: E402
 from baselines.deng.model import PADDED_LOGIT  # noqa: E402
-from baselines.deng.training import build_model, build_policy, loss_function  # noqa: E402
+from baselines.deng.training import (  # noqa: E402
+    build_model,
+    build_policy,
+    loss_function,
+    pick_loss,
+)
 from harness.methods.registry import get_method  # noqa: E402
 
 TINY = PRESETS["tiny"]
@@ -41,6 +46,27 @@ def test_one_training_step_lowers_the_loss_on_a_fixed_batch(dg, one_step):
     assert model.patch_embed.weight.grad.abs().sum() > 0
     assert all(p.grad is None for p in model.text.parameters())  # the frozen text tower
     assert after < before
+
+
+def test_the_pick_loss_is_dengs_bce_over_the_valid_points_only():
+    """Deng et al.'s train.py: BCEWithLogits against a one-hot over the sampled points. The
+    mean runs over a sample's valid points, so padding neither adds to it nor dilutes it."""
+    torch.manual_seed(0)
+    logits = torch.randn(2, 6)
+    labels = torch.tensor([1, 3])
+    valid = torch.tensor([[True] * 6, [True] * 4 + [False] * 2])
+    got = pick_loss(logits, labels, valid, "bce")
+    for b, n in enumerate((6, 4)):
+        target = torch.zeros(n)
+        target[labels[b]] = 1.0
+        want = torch.nn.functional.binary_cross_entropy_with_logits(logits[b, :n], target)
+        assert torch.isclose(got[b], want)
+    moved = logits.clone()
+    moved[1, 4:] = 50.0  # the padded points' logits do not matter
+    assert torch.equal(pick_loss(moved, labels, valid, "bce"), got)
+    assert TINY.pick_loss == PRESETS["small"].pick_loss == PRESETS["paper"].pick_loss == "bce"
+    ce = pick_loss(logits, labels, valid, "cross_entropy")
+    assert torch.allclose(ce, torch.nn.functional.cross_entropy(logits, labels, reduction="none"))
 
 
 def test_save_and_load_give_identical_outputs(dg, tmp_path):
@@ -75,6 +101,7 @@ def test_a_pretrained_graph_encoder_is_loaded_and_frozen(tmp_path):
     ({"graph_encoder": "pretrained"}, "needs graph_encoder_path"),
     ({"text_train": "lora"}, "text_train must be one of frozen, full"),
     ({"arms": 3}, "arms must be one of 1, 2"),
+    ({"pick_loss": "focal"}, "pick_loss must be one of bce, cross_entropy"),
     ({"image_size": 100}, "not a multiple of patch_size"),
 ])
 def test_bad_options_are_one_line_errors(changes, message):
