@@ -16,6 +16,10 @@ from baselines.common.options import MINILM, TextOptions, TrainingOptions, check
 # is a ViT. ViT-B/16 gives a 14 x 14 token grid at 224 px, the finest of the hub's CLIPs.
 CLIP_BASE = "openai/clip-vit-base-patch16"
 TRAIN_MODES = ("frozen", "full")
+# "native": the tower's own sentence embedding (CLIP's end-of-text token, or the mean of
+# the tokens of any other encoder); "attention": a learned attention layer over the frozen
+# tokens and their positions (baselines/cliport/text.py says why `small` needs it)
+SENTENCE_POOLINGS = ("native", "attention")
 
 
 @dataclass(frozen=True)
@@ -41,6 +45,9 @@ class CLIPortConfig(TrainingOptions, TextOptions):
     pixel centre, baselines/common/heatmaps.py `rotated_crops`).
     n_rotations: the query crop's rotations, evenly spread over 360 degrees.
     transport_dim: channels of the key features and the query kernels.
+    sentence_pooling: "native" (the tower's own sentence embedding, CLIPort's) or
+    "attention" (one learned transformer layer over the frozen tokens plus position
+    embeddings, read at a class token, trained with the streams).
     sigma_px (inherited) is unused: the losses are cross-entropies on one-hot labels.
     """
 
@@ -50,6 +57,7 @@ class CLIPortConfig(TrainingOptions, TextOptions):
     text_model: str = CLIP_BASE
     text_train: str = "frozen"
     text_max_length: int = 77  # CLIP's context length
+    sentence_pooling: str = "native"
     image_size: int = 224
     spatial_widths: list = field(default_factory=lambda: [64, 128, 256, 512, 1024])
     semantic_widths: list = field(default_factory=lambda: [512, 256, 128, 64])
@@ -66,6 +74,7 @@ class CLIPortConfig(TrainingOptions, TextOptions):
     def __post_init__(self) -> None:
         check_choice("vision_train", self.vision_train, TRAIN_MODES)
         check_choice("text_train", self.text_train, TRAIN_MODES)
+        check_choice("sentence_pooling", self.sentence_pooling, SENTENCE_POOLINGS)
         if self.image_size < 16:
             raise ValueError(f"image_size must be at least 16 (got {self.image_size})")
         if len(self.spatial_widths) < 2 or min(self.spatial_widths) < 1:
@@ -95,7 +104,9 @@ TINY_VISION = {"hidden_size": 32, "num_hidden_layers": 1, "num_attention_heads":
 # The CPU preset (docs/cliport.md lists each change from `paper` and why): no pretrained
 # CLIP weights here, so the semantic stream is CLIP's ViT architecture, small, trained whole
 # from random weights (a frozen random tower would only add noise); the sentence encoder is
-# the bundled MiniLM, frozen and cached per instruction; narrow streams working at 96 px
+# the bundled MiniLM, frozen and cached per instruction, read by a learned attention layer
+# (MiniLM's own mean embedding all but loses word order: baselines/cliport/text.py); narrow
+# streams working at 96 px
 # (the heatmaps come back at 224; the 29 px crop is about CLIPort's 64 px at 224); one rotation,
 # since the harness's actions carry no gripper yaw (the label is always the unrotated bin).
 # 15 epochs are about 2,100 steps, a hundredth of CLIPort's, hence lr 1e-3 (on a fixed
@@ -114,7 +125,8 @@ PRESETS: dict[str, CLIPortConfig] = {
                           n_rotations=4, transport_dim=2, epochs=1, batch_size=4, lr=1e-3,
                           val_fraction=0.0),
     "small": CLIPortConfig(vision_model="", vision_config=SMALL_VISION, vision_train="full",
-                           text_model=MINILM, text_max_length=24, image_size=96,
+                           text_model=MINILM, text_max_length=24,
+                           sentence_pooling="attention", image_size=96,
                            spatial_widths=[8, 16, 32, 64, 128],
                            semantic_widths=[64, 32, 16, 8], crop_size=29, n_rotations=1,
                            epochs=15, batch_size=8, lr=1e-3, grad_clip=1.0),

@@ -7,6 +7,16 @@ last unpadded token, the end-of-text token, through `text_projection`; any other
 (the bundled MiniLM of `small`, a BERT) gives the mean of its unpadded tokens, its own
 sentence embedding. Loading and the per-instruction cache of a frozen tower are the shared
 ones (baselines/common/text.py).
+
+`sentence_pooling="attention"` (the `small` preset) reads the frozen tokens with one
+learned transformer layer instead. MiniLM's mean embedding all but loses word order, and
+the cloth instructions differ by it: "fold it from left to right" and "... from right to
+left" have a cosine similarity of 0.999, as have Triangle's "fold the top right corner
+towards the bottom left" and its reverse (measured with the bundled MiniLM). A linear
+probe on the mean embeddings of 36 "from A to B" instructions stayed at chance (50 %)
+after 60 Adam steps, the learned layer reached 100 % in 40 (docs/cliport.md, "The
+sentence"; tests/baselines/test_cliport_model.py repeats the probe). CLIP's end-of-text
+token comes out of a causal transformer and keeps the order; `paper` pools natively.
 """
 
 from __future__ import annotations
@@ -16,6 +26,33 @@ from torch import nn
 
 from baselines.cliport.config import CLIPortConfig
 from baselines.common.text import TextEncoder, load_text_tower
+
+
+def attention_heads(dim: int) -> int:
+    """The most heads, of 8, 4, 2 and 1, that divide `dim`."""
+    return next(h for h in (8, 4, 2, 1) if dim % h == 0)
+
+
+class AttentionPooling(nn.Module):
+    """(B, L, D) tokens, (B, L) pads -> (B, D): a learned class token and learned position
+    embeddings, one pre-norm transformer layer, the class token's output normalised."""
+
+    def __init__(self, dim: int, max_length: int) -> None:
+        super().__init__()
+        self.cls = nn.Parameter(torch.zeros(1, 1, dim))
+        self.pos = nn.Parameter(torch.zeros(1, max_length + 1, dim))
+        nn.init.trunc_normal_(self.pos, std=0.02)
+        self.layer = nn.TransformerEncoderLayer(dim, attention_heads(dim), 2 * dim,
+                                                dropout=0.0, batch_first=True,
+                                                norm_first=True)
+        self.norm = nn.LayerNorm(dim)
+
+    def forward(self, tokens: torch.Tensor, pads: torch.Tensor) -> torch.Tensor:
+        b, length, _ = tokens.shape
+        x = torch.cat([self.cls.expand(b, 1, -1).to(tokens.dtype), tokens], 1)
+        x = x + self.pos[:, :length + 1].to(tokens.dtype)
+        mask = torch.cat([pads.new_zeros(b, 1), pads], 1).to(torch.bool)
+        return self.norm(self.layer(x, src_key_padding_mask=mask)[:, 0])
 
 
 class SentenceEncoder(nn.Module):
@@ -31,11 +68,18 @@ class SentenceEncoder(nn.Module):
         self.text = TextEncoder.for_options(tower, tokenizer, config)
         projection = getattr(tower, "text_projection", None)
         self.is_clip = isinstance(projection, nn.Linear)
-        self.dim = projection.out_features if self.is_clip else self.text.dim
+        self.pooling = (AttentionPooling(self.text.dim, config.text_max_length)
+                        if config.sentence_pooling == "attention" else None)
+        if self.pooling is not None:
+            self.dim = self.text.dim
+        else:
+            self.dim = projection.out_features if self.is_clip else self.text.dim
 
     def forward(self, instructions: list[str]) -> torch.Tensor:
         tokens, pads = self.text(list(instructions))
         valid = ~pads.to(tokens.device)
+        if self.pooling is not None:
+            return self.pooling(tokens, ~valid)
         if self.is_clip:
             # the end-of-text token is the last unpadded one (the tokenizer appends it
             # after truncating), where CLIP pools its sentence
