@@ -15,7 +15,7 @@ left" have a cosine similarity of 0.999, as have Triangle's "fold the top right 
 towards the bottom left" and its reverse (measured with the bundled MiniLM). A linear
 probe on the mean embeddings of 36 "from A to B" instructions stayed at chance (50 %)
 after 60 Adam steps, the learned layer reached 100 % in 40 (docs/cliport.md, "The
-sentence"; tests/baselines/test_cliport_model.py repeats the probe). CLIP's end-of-text
+sentence"; benchmarks/loss_and_sentence_scales.py prints the figures). CLIP's end-of-text
 token comes out of a causal transformer and keeps the order; `paper` pools natively.
 """
 
@@ -70,16 +70,15 @@ class SentenceEncoder(nn.Module):
         self.is_clip = isinstance(projection, nn.Linear)
         self.pooling = (AttentionPooling(self.text.dim, config.text_max_length)
                         if config.sentence_pooling == "attention" else None)
-        if self.pooling is not None:
-            self.dim = self.text.dim
-        else:
-            self.dim = projection.out_features if self.is_clip else self.text.dim
+        native_clip = self.is_clip and self.pooling is None
+        self.dim = projection.out_features if native_clip else self.text.dim
 
     def forward(self, instructions: list[str]) -> torch.Tensor:
         tokens, pads = self.text(list(instructions))
-        valid = ~pads.to(tokens.device)
+        pads = pads.to(tokens.device)
         if self.pooling is not None:
-            return self.pooling(tokens, ~valid)
+            return self.pooling(tokens, pads)
+        valid = ~pads
         if self.is_clip:
             # the end-of-text token is the last unpadded one (the tokenizer appends it
             # after truncating), where CLIP pools its sentence

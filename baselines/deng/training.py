@@ -71,13 +71,13 @@ def loss_function(config: DengConfig):
     def loss_fn(model: nn.Module, batch: dict[str, Any]) -> torch.Tensor:
         pick, place = forward_batch(model, batch)
         h, w = place.shape[-2:]
+        valid = batch["points_valid"].to(pick.device, torch.bool)
         total = place.new_zeros(())
         for head, arm in enumerate(head_arms(config)):
             active = batch["arm_active"][:, arm].to(torch.bool) if config.arms > 1 else None
             labels = batch["pick_node"][:, arm].to(pick.device)
             target = gaussian_targets(batch["place_px"][:, arm].cpu(), h, w, config.sigma_px)
             target = target.to(place.device, place.dtype)
-            valid = batch["points_valid"].to(pick.device, torch.bool)
             picked = pick_loss(pick[:, head], labels, valid, config.pick_loss)
             bce = F.binary_cross_entropy_with_logits(
                 place[:, head], target, reduction="none").mean((-2, -1))

@@ -10,8 +10,10 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("transformers")
 
+import importlib.util  # noqa: E402
 import itertools  # noqa: E402
 from dataclasses import replace  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 from baselines.cliport.config import PRESETS, CLIPortConfig  # noqa: E402
 from baselines.cliport.method import CLIPortMethod  # noqa: E402
@@ -189,19 +191,13 @@ def test_attention_pooling_trains_while_the_frozen_text_tower_does_not(one_step)
     assert all(p.grad is None for p in model.sentence.text.tower.parameters())
 
 
-def _probe_accuracy(features, labels: torch.Tensor, trainable: list, steps: int) -> float:
-    """A linear probe (plus `trainable`) fitted by Adam for `steps` full-batch steps;
-    `features()` gives the (B, D) inputs. Returns its training accuracy."""
-    torch.manual_seed(0)
-    head = torch.nn.Linear(features().shape[-1], int(labels.max()) + 1)
-    opt = torch.optim.Adam(list(head.parameters()) + trainable, 1e-3)
-    for _ in range(steps):
-        loss = torch.nn.functional.cross_entropy(head(features()), labels)
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-    with torch.no_grad():
-        return (head(features()).argmax(1) == labels).float().mean().item()
+def _scales_benchmark():
+    """benchmarks/loss_and_sentence_scales.py, whose probe this test repeats."""
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "loss_and_sentence_scales.py"
+    spec = importlib.util.spec_from_file_location("loss_and_sentence_scales", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def test_the_small_presets_sentence_keeps_the_word_order_that_minilms_mean_loses():
@@ -220,6 +216,7 @@ def test_the_small_presets_sentence_keeps_the_word_order_that_minilms_mean_loses
             sentences.append(template.format(a, b))
             starts.append(directions.index(a))
     labels = torch.tensor(starts)
+    probe = _scales_benchmark().probe_accuracies
     native = SentenceEncoder(replace(small, sentence_pooling="native")).eval()
     with torch.no_grad():
         mean = torch.nn.functional.normalize(native(sentences), dim=-1)
@@ -227,9 +224,9 @@ def test_the_small_presets_sentence_keeps_the_word_order_that_minilms_mean_loses
     assert float(mean[0] @ mean[reverse]) > 0.99  # "from left to right", reversed
     torch.manual_seed(0)
     pooled = SentenceEncoder(small).train()
-    assert _probe_accuracy(lambda: mean, labels, [], 60) < 0.75
-    assert _probe_accuracy(lambda: pooled(sentences), labels,
-                           list(pooled.pooling.parameters()), 60) == 1.0
+    assert probe(lambda: mean, labels, [], at=(60,))[0] < 0.75
+    assert probe(lambda: pooled(sentences), labels, list(pooled.pooling.parameters()),
+                 at=(60,))[0] == 1.0
 
 
 def test_frozen_clip_gets_no_gradient():
