@@ -10,8 +10,13 @@ The observations are the ones evaluation would give at those steps
 (`harness.demo_observations.demo_observation`), so no simulator runs; the held-out episodes
 are the trainer's own validation split (`baselines.common.data.DemoTorchDataset`, split
 "val", the seed and fraction from the checkpoint), so none of them was trained on.
+`--split train` measures the episodes it trained on instead (`--max-episodes` of them, spread
+evenly over the tasks):
+a head that misses there too is under-fitted, not over-fitted.
 
     python benchmarks/heldout_accuracy.py runs/deng-all-small/checkpoint
+    python benchmarks/heldout_accuracy.py runs/deng-all-small/checkpoint --split train \
+        --max-episodes 24
 """
 
 from __future__ import annotations
@@ -53,23 +58,31 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("checkpoint", type=Path, help="a `harness train` output directory")
     parser.add_argument("--dataset", type=Path, default=None,
                         help="the demonstrations (default: the one training.json names)")
+    parser.add_argument("--split", choices=("val", "train"), default="val",
+                        help="the held-out episodes (default) or the trained-on ones")
+    parser.add_argument("--max-episodes", type=int, default=None,
+                        help="measure at most this many episodes (default: all)")
     args = parser.parse_args(argv)
     training = _training(args.checkpoint)
     method = get_method(training["method"])
     policy = method.load(args.checkpoint, seed=0)
     dataset = DemoDataset(args.dataset or training["dataset"])
     val_fraction = float(training["config"].get("val_fraction", 0.0))
-    # the trainer's own validation split (its samples are (dataset, episode, step) keys)
-    validation = DemoTorchDataset(dataset, context_frames=0, split="val",
-                                  val_fraction=val_fraction, seed=int(training["seed"]))
-    if not validation.samples:
-        print(f"heldout_accuracy: the checkpoint held out no episodes (val_fraction "
-              f"{val_fraction}); nothing to measure", file=sys.stderr)
+    # the trainer's own split (its samples are (dataset, episode, step) keys)
+    chosen = DemoTorchDataset(dataset, context_frames=0, split=args.split,
+                              val_fraction=val_fraction, seed=int(training["seed"]))
+    if not chosen.samples:
+        print(f"heldout_accuracy: the checkpoint's {args.split} split has no episodes "
+              f"(val_fraction {val_fraction}); nothing to measure", file=sys.stderr)
         return 2
     taught_steps = defaultdict(list)
-    for _, e, s in validation.samples:
+    for _, e, s in chosen.samples:
         taught_steps[e].append(s)
     held_out = sorted(taught_steps)
+    if args.max_episodes is not None and args.max_episodes < len(held_out):
+        # evenly spread, since a multi-task dataset stores its tasks one after another
+        spread = np.linspace(0, len(held_out) - 1, args.max_episodes).round().astype(int)
+        held_out = [held_out[i] for i in spread]
     pick_err: dict[str, list[float]] = defaultdict(list)
     place_err: dict[str, list[float]] = defaultdict(list)
     for index in held_out:
@@ -83,7 +96,8 @@ def main(argv: list[str] | None = None) -> int:
                 np.subtract(acted.pick, demo.pick_px))))
             place_err[episode.task].append(float(np.linalg.norm(
                 np.subtract(acted.place, demo.place_px))))
-    print(f"{training['method']} ({args.checkpoint}): {len(held_out)} held-out episodes, "
+    which = "held-out" if args.split == "val" else "trained-on"
+    print(f"{training['method']} ({args.checkpoint}): {len(held_out)} {which} episodes, "
           f"pixel distance of the pick and of the place to the demonstrator's")
     within = " / ".join(f"<={px}" for px in WITHIN_PX)
     print(f"| task | steps | pick median px | pick mean px | pick % {within} px "

@@ -101,11 +101,12 @@ TINY_TEXT = {"hidden_size": 32, "num_hidden_layers": 1, "num_attention_heads": 2
 # pretrained MiniLM text tower, frozen and cached per instruction, for CLIP (no downloads
 # here); the graph input exactly the paper's (200 points, 0.0125 m voxels, 0.045 m radius)
 # and the encoder 128-d but with SMALL_BLOCKS message-passing blocks instead of 10; the
-# depth seen at 112 px in 14 x 14 patches of 8 px (the paper's grid; 16-px patches left a
-# 7 x 7 grid whose places missed the large folds by 50 px and more), a narrow, shallow
-# fusion and 12 epochs at CLIPort small's lr 1e-3 with clipping (at 3e-4 the validation
-# loss was still falling steadily after epoch 12). About 55 minutes of training on 2 cores
-# (README.md, "Deng et al.", gives the measurements).
+# depth seen at 112 px (7 x 7 patches of 16 px), a narrow, shallow fusion and 12 epochs
+# (about 44-52 minutes of training on 2 cores). Its pick is the cross-entropy over the
+# points, not Deng's BCE (the `paper` preset's): of the three 12-epoch CPU runs made, this
+# one scored best (si 52.5 / 0 / 0 / 46.2 / 1.7 %); the BCE pick, alone or with 14 x 14
+# patches and lr 1e-3, placed better but picked worse (Corner si 12.5 %). README.md,
+# "Deng et al.", gives the measurements.
 SMALL_BLOCKS = 2
 
 PRESETS: dict[str, DengConfig] = {
@@ -114,7 +115,7 @@ PRESETS: dict[str, DengConfig] = {
                        fusion_dim=32, fusion_layers=1, fusion_heads=2, epochs=1,
                        batch_size=4, lr=1e-3, val_fraction=0.0),
     "small": DengConfig(text_model=MINILM, text_max_length=24, gnn_blocks=SMALL_BLOCKS,
-                        image_size=112, patch_size=8, fusion_dim=128, fusion_layers=2,
-                        fusion_heads=4, epochs=12, batch_size=16, lr=1e-3, grad_clip=1.0),
+                        image_size=112, fusion_dim=128, fusion_layers=2, fusion_heads=4,
+                        epochs=12, batch_size=16, lr=3e-4, pick_loss="cross_entropy"),
     "paper": DengConfig(),
 }

@@ -76,6 +76,19 @@ def _check_heldout_accuracy(checkpoint, env) -> None:
     assert rows.pop("task") == "steps"
     assert rows.pop("all") == str(steps) and steps > 0
     assert set(rows) == {dataset.episode(e).task for _, e, _ in held}
+    # --split train: the trained-on episodes, spread over the tasks (the first and the last)
+    done = subprocess.run([sys.executable, str(REPO / "benchmarks" / "heldout_accuracy.py"),
+                           str(checkpoint), "--split", "train", "--max-episodes", "2"],
+                          capture_output=True, text=True, env=env)
+    assert done.returncode == 0, done.stderr
+    trained = DemoTorchDataset(dataset, context_frames=0, split="train",
+                               val_fraction=training["config"]["val_fraction"],
+                               seed=training["seed"]).samples
+    episodes = sorted({e for _, e, _ in trained})
+    chosen = {episodes[0], episodes[-1]}
+    assert "2 trained-on episodes" in done.stdout
+    all_row = next(line for line in done.stdout.splitlines() if line.startswith("| all |"))
+    assert all_row.split("|")[2].strip() == str(sum(e in chosen for _, e, _ in trained))
 
 
 def _records(out) -> list[dict]:

@@ -64,7 +64,10 @@ def test_the_pick_loss_is_dengs_bce_over_the_valid_points_only():
     moved = logits.clone()
     moved[1, 4:] = 50.0  # the padded points' logits do not matter
     assert torch.equal(pick_loss(moved, labels, valid, "bce"), got)
-    assert TINY.pick_loss == PRESETS["small"].pick_loss == PRESETS["paper"].pick_loss == "bce"
+    # Deng's loss in the paper preset; small keeps the cross-entropy that scored best on CPU
+    # (baselines/deng/config.py, README.md "Deng et al.")
+    assert TINY.pick_loss == PRESETS["paper"].pick_loss == "bce"
+    assert PRESETS["small"].pick_loss == "cross_entropy"
     ce = pick_loss(logits, labels, valid, "cross_entropy")
     assert torch.allclose(ce, torch.nn.functional.cross_entropy(logits, labels, reduction="none"))
 
