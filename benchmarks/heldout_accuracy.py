@@ -11,8 +11,7 @@ The observations are the ones evaluation would give at those steps
 are the trainer's own validation split (`baselines.common.data.DemoTorchDataset`, split
 "val", the seed and fraction from the checkpoint), so none of them was trained on.
 `--split train` measures the episodes it trained on instead (`--max-episodes` of them, spread
-evenly over the tasks):
-a head that misses there too is under-fitted, not over-fitted.
+evenly over the tasks): a head that misses there too is under-fitted, not over-fitted.
 
     python benchmarks/heldout_accuracy.py runs/deng-all-small/checkpoint
     python benchmarks/heldout_accuracy.py runs/deng-all-small/checkpoint --split train \
@@ -63,6 +62,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-episodes", type=int, default=None,
                         help="measure at most this many episodes (default: all)")
     args = parser.parse_args(argv)
+    if args.max_episodes is not None and args.max_episodes < 1:
+        parser.error(f"--max-episodes must be at least 1 (got {args.max_episodes})")
     training = _training(args.checkpoint)
     method = get_method(training["method"])
     policy = method.load(args.checkpoint, seed=0)
@@ -78,14 +79,14 @@ def main(argv: list[str] | None = None) -> int:
     taught_steps = defaultdict(list)
     for _, e, s in chosen.samples:
         taught_steps[e].append(s)
-    held_out = sorted(taught_steps)
-    if args.max_episodes is not None and args.max_episodes < len(held_out):
+    episodes = sorted(taught_steps)
+    if args.max_episodes is not None and args.max_episodes < len(episodes):
         # evenly spread, since a multi-task dataset stores its tasks one after another
-        spread = np.linspace(0, len(held_out) - 1, args.max_episodes).round().astype(int)
-        held_out = [held_out[i] for i in spread]
+        spread = np.linspace(0, len(episodes) - 1, args.max_episodes).round().astype(int)
+        episodes = [episodes[i] for i in spread]
     pick_err: dict[str, list[float]] = defaultdict(list)
     place_err: dict[str, list[float]] = defaultdict(list)
-    for index in held_out:
+    for index in episodes:
         episode = dataset.episode(index)
         policy.reset()
         for step in taught_steps[index]:
@@ -97,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
             place_err[episode.task].append(float(np.linalg.norm(
                 np.subtract(acted.place, demo.place_px))))
     which = "held-out" if args.split == "val" else "trained-on"
-    print(f"{training['method']} ({args.checkpoint}): {len(held_out)} {which} episodes, "
+    print(f"{training['method']} ({args.checkpoint}): {len(episodes)} {which} episodes, "
           f"pixel distance of the pick and of the place to the demonstrator's")
     within = " / ".join(f"<={px}" for px in WITHIN_PX)
     print(f"| task | steps | pick median px | pick mean px | pick % {within} px "

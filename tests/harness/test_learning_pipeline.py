@@ -59,17 +59,13 @@ def test_run_all_trains_once_and_evaluates_the_same_with_any_workers(tmp_path, s
 def _check_heldout_accuracy(checkpoint, env) -> None:
     """benchmarks/heldout_accuracy.py measures the checkpoint on its own validation
     episodes: one row per held-out task, then the row of all of them."""
-    from baselines.common.data import DemoTorchDataset
     from harness.data import DemoDataset
 
-    done = subprocess.run([sys.executable, str(REPO / "benchmarks" / "heldout_accuracy.py"),
-                           str(checkpoint)], capture_output=True, text=True, env=env)
+    done = _heldout_accuracy(checkpoint, env)
     assert done.returncode == 0, done.stderr
     training = json.loads((checkpoint / "training.json").read_text())
     dataset = DemoDataset(training["dataset"])
-    held = DemoTorchDataset(dataset, context_frames=0, split="val",
-                            val_fraction=training["config"]["val_fraction"],
-                            seed=training["seed"]).samples  # the trainer's validation split
+    held = _trainer_split(dataset, training, "val")  # the trainer's validation split
     steps = len(held)
     rows = {line.split("|")[1].strip(): line.split("|")[2].strip()
             for line in done.stdout.splitlines() if line.startswith("| ") and "---" not in line}
@@ -77,18 +73,30 @@ def _check_heldout_accuracy(checkpoint, env) -> None:
     assert rows.pop("all") == str(steps) and steps > 0
     assert set(rows) == {dataset.episode(e).task for _, e, _ in held}
     # --split train: the trained-on episodes, spread over the tasks (the first and the last)
-    done = subprocess.run([sys.executable, str(REPO / "benchmarks" / "heldout_accuracy.py"),
-                           str(checkpoint), "--split", "train", "--max-episodes", "2"],
-                          capture_output=True, text=True, env=env)
+    done = _heldout_accuracy(checkpoint, env, "--split", "train", "--max-episodes", "2")
     assert done.returncode == 0, done.stderr
-    trained = DemoTorchDataset(dataset, context_frames=0, split="train",
-                               val_fraction=training["config"]["val_fraction"],
-                               seed=training["seed"]).samples
+    trained = _trainer_split(dataset, training, "train")
     episodes = sorted({e for _, e, _ in trained})
     chosen = {episodes[0], episodes[-1]}
     assert "2 trained-on episodes" in done.stdout
     all_row = next(line for line in done.stdout.splitlines() if line.startswith("| all |"))
     assert all_row.split("|")[2].strip() == str(sum(e in chosen for _, e, _ in trained))
+    bad = _heldout_accuracy(checkpoint, env, "--max-episodes", "0")
+    assert bad.returncode == 2 and "--max-episodes must be at least 1" in bad.stderr
+
+
+def _heldout_accuracy(checkpoint, env, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(REPO / "benchmarks" / "heldout_accuracy.py"),
+                           str(checkpoint), *args], capture_output=True, text=True, env=env)
+
+
+def _trainer_split(dataset, training: dict, split: str) -> list:
+    """The (dataset, episode, step) samples of the trainer's `split`, as it drew them."""
+    from baselines.common.data import DemoTorchDataset
+
+    return DemoTorchDataset(dataset, context_frames=0, split=split,
+                            val_fraction=training["config"]["val_fraction"],
+                            seed=training["seed"]).samples
 
 
 def _records(out) -> list[dict]:
