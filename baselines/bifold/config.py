@@ -51,6 +51,7 @@ class BiFoldConfig(TrainingOptions, FusionOptions, TextOptions):
     fusion_dropout: float = 0.1
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         for name in ("vision_train", "text_train"):
             check_choice(name, getattr(self, name), TRAIN_MODES)
 

@@ -72,6 +72,7 @@ class CLIPortConfig(TrainingOptions, TextOptions):
     lr: float = 1e-4
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         check_choice("vision_train", self.vision_train, TRAIN_MODES)
         check_choice("text_train", self.text_train, TRAIN_MODES)
         check_choice("sentence_pooling", self.sentence_pooling, SENTENCE_POOLINGS)

@@ -29,6 +29,17 @@ def check_choice(name: str, value: Any, valid: tuple) -> None:
         raise ValueError(f"{name} must be one of {', '.join(map(str, valid))} (got {value!r})")
 
 
+LR_SCHEDULES = ("constant", "cosine")
+
+
+def check_training_choices(lr_schedule: str, num_workers: int) -> None:
+    """The one-line errors for the trainer options a method config passes on."""
+    check_choice("lr_schedule", lr_schedule, LR_SCHEDULES)
+    if num_workers < 0:
+        raise ValueError(f"num_workers must be 0 (batches built in the training process) "
+                         f"or more (got {num_workers})")
+
+
 @dataclass(frozen=True)
 class TextOptions:
     """The text tower (baselines/common/text.py loads it).
@@ -74,9 +85,18 @@ class TrainingOptions:
     lr: float = 1e-4
     weight_decay: float = 0.0  # the trainer's AdamW with no decay is the paper's Adam
     grad_clip: float | None = None
+    lr_schedule: str = "constant"  # or "cosine" (baselines/common/trainer.py)
     sigma_px: float = 5.0
     augment: bool = True
     val_fraction: float = 0.05
+    # DataLoader processes that build batches (augmentation, a method's per-sample inputs)
+    # while the training process runs the model; 0 builds them in the training process.
+    # Batches are the same either way (each sample's draw comes from (seed, epoch, index),
+    # baselines/common/data.py), and a resume may change it.
+    num_workers: int = 0
+
+    def __post_init__(self) -> None:
+        check_training_choices(self.lr_schedule, self.num_workers)
 
     def trainer_config(self, seed: int, device: str) -> TrainerConfig:
         """The shared trainer's config for these options (progress bar, a log row every
@@ -85,4 +105,6 @@ class TrainingOptions:
 
         return TrainerConfig(epochs=self.epochs, batch_size=self.batch_size, lr=self.lr,
                              weight_decay=self.weight_decay, grad_clip=self.grad_clip,
-                             seed=seed, device=device, progress=True, log_every=20)
+                             lr_schedule=self.lr_schedule, num_workers=self.num_workers,
+                             seed=seed, device=device,
+                             progress=True, log_every=20)

@@ -53,6 +53,7 @@ from baselines.common.checkpoint import (
     read_checkpoint,
     save_checkpoint,
 )
+from baselines.common.options import check_training_choices
 from harness.jsonvalues import differing_keys, jsonable, parameters_digest
 from harness.progress import progress_enabled
 
@@ -64,6 +65,8 @@ LOG_COLUMNS = ("epoch", "step", "train_loss", "val_loss")
 # is what resuming is for; the others change how, not what, is computed (another device
 # resumes correctly, though not bit for bit).
 RESUMABLE_CHANGES = frozenset({"epochs", "device", "num_workers", "progress"})
+# options that older checkpoints' configs lack, with the value they trained with
+LATER_DEFAULTS = {"lr_schedule": "constant"}
 
 LossFn = Callable[[torch.nn.Module, Any], torch.Tensor]
 
@@ -79,6 +82,10 @@ class TrainerConfig:
     epochs: total epochs (a resume trains the missing ones). batch_size, lr, weight_decay:
     AdamW with a constant learning rate. seed: see the module docstring. device: "cpu",
     "cuda" or "auto" (CUDA when available). amp: mixed precision, used on CUDA only.
+    lr_schedule: "constant" (lr throughout) or "cosine" (lr decayed to 0 along a half
+    cosine over the run's epochs x steps per epoch, set at every step from the step alone,
+    so a resume with the same `epochs` continues the same curve; one with more epochs
+    follows the longer curve from where it is).
     num_workers: DataLoader workers (0 = in process). log_every: steps per CSV/TensorBoard
     row. grad_clip: max gradient norm, or None. progress: show the tqdm bar.
     keep_epoch_checkpoints: also keep `checkpoints/epoch-N` for every epoch.
@@ -94,6 +101,7 @@ class TrainerConfig:
     num_workers: int = 0
     log_every: int = 50
     grad_clip: float | None = None
+    lr_schedule: str = "constant"
     progress: bool = True
     keep_epoch_checkpoints: bool = False
 
@@ -103,6 +111,7 @@ class TrainerConfig:
         for name in ("epochs", "batch_size", "log_every"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1 (got {getattr(self, name)})")
+        check_training_choices(self.lr_schedule, self.num_workers)
 
 
 @dataclass(frozen=True)
@@ -245,11 +254,19 @@ class _Logger:
 def _resume_identity(trainer: dict[str, Any], model: Any) -> dict[str, Any]:
     """What must match to resume: the configs less RESUMABLE_CHANGES, also where a method's
     own config mirrors one of them (BiFold's config holds `epochs` and passes it on)."""
-    kept = {k: v for k, v in trainer.items() if k not in RESUMABLE_CHANGES}
+    kept = {k: v for k, v in trainer.items()
+            if k not in RESUMABLE_CHANGES and not _later_default(k, v)}
     if isinstance(model, dict):
         model = {k: v for k, v in model.items()
-                 if not (k in RESUMABLE_CHANGES and trainer.get(k) == v)}
+                 if not (k in RESUMABLE_CHANGES and trainer.get(k) == v)
+                 and not _later_default(k, v)}
     return {"trainer": kept, "model": model}
+
+
+def _later_default(key: str, value: Any) -> bool:
+    """An option added after checkpoints were written, at its default: a checkpoint that
+    lacks it trained the same way, so both must compare equal."""
+    return key in LATER_DEFAULTS and LATER_DEFAULTS[key] == value
 
 
 def _check_resumable(info: Any, config: dict[str, Any], data_digest: str) -> None:
@@ -379,6 +396,16 @@ def train(model: torch.nn.Module, loss_fn: LossFn, train_dataset: Dataset,
                        history=history)
 
 
+def scheduled_lr(config: TrainerConfig, step: int, steps_per_epoch: int) -> float:
+    """The learning rate of training step `step` (1-based over the run). Computed from the
+    step rather than kept in a torch LR scheduler, whose state a resume would have to
+    restore and which could not follow a resume that changes `epochs`."""
+    if config.lr_schedule == "constant":
+        return config.lr
+    total = config.epochs * steps_per_epoch
+    return config.lr * 0.5 * (1.0 + math.cos(math.pi * min(step - 1, total) / total))
+
+
 def _train_epoch(model: torch.nn.Module, loss_fn: LossFn, optimizer: torch.optim.Optimizer,
                  scaler: torch.amp.GradScaler, loader: DataLoader, device: torch.device,
                  amp: torch.dtype | None, config: TrainerConfig, epoch: int,
@@ -401,6 +428,8 @@ def _train_epoch(model: torch.nn.Module, loss_fn: LossFn, optimizer: torch.optim
             raise TrainingError(f"loss is {value} at epoch {epoch}, step {step}")
         optimizer.zero_grad(set_to_none=True)
         scaler.scale(loss).backward()
+        for group in optimizer.param_groups:
+            group["lr"] = scheduled_lr(config, step, steps_per_epoch)
         if config.grad_clip is not None:
             scaler.unscale_(optimizer)
             torch.nn.utils.clip_grad_norm_(model.parameters(), config.grad_clip)

@@ -71,6 +71,7 @@ class DengConfig(TrainingOptions, FusionOptions, TextOptions):
     pick_weight: float = 1.0  # the pick loss's weight against the place BCE
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         check_choice("text_train", self.text_train, TEXT_TRAIN)
         check_choice("graph_encoder", self.graph_encoder, GRAPH_ENCODERS)
         check_choice("arms", self.arms, ARMS)

@@ -46,6 +46,7 @@ class FoldsformerConfig(TrainingOptions):
     lr: float = 1e-4
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         for name in ("image_size", "patch_size", "width", "layers", "heads",
                      "subgoal_slots"):
             if getattr(self, name) < 1:

@@ -5,7 +5,9 @@ from __future__ import annotations
 import csv
 import sys
 from dataclasses import replace
+from itertools import pairwise
 
+import numpy as np
 import pytest
 
 torch = pytest.importorskip("torch")
@@ -49,11 +51,11 @@ def _log(out) -> list[list[str]]:
         return list(csv.reader(handle))
 
 
-def _run(out, config=CONFIG, model=None, loss=_loss, **kw):
+def _run(out, config=CONFIG, model=None, loss=_loss, model_config=None, **kw):
     model = model if model is not None else _model()
     train_ds, val_ds = _data()
     return model, train(model, loss, train_ds, val_ds, config, out, data_digest="digest-1",
-                        model_config={"width": 4}, **kw)
+                        model_config=model_config or {"width": 4}, **kw)
 
 
 @pytest.fixture(scope="module")
@@ -183,3 +185,92 @@ def test_no_progress_hides_the_bar_of_a_method_that_asked_for_one(tmp_path, caps
     with progress_hidden(hidden):  # what `harness ... --no-progress` wraps its work in
         _run(tmp_path, replace(CONFIG, epochs=1, progress=True))
     assert ("epoch 1/1" in capsys.readouterr().err) is not hidden
+
+
+class _Augmenting(TensorDataset):
+    """Adds noise drawn from (epoch, index), as the shared augmentation draws from
+    (seed, epoch, index) (baselines/common/data.py): the same samples in any process."""
+
+    epoch = 0
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = epoch
+
+    def __getitem__(self, index):
+        x, y = super().__getitem__(index)
+        noise = np.random.default_rng([self.epoch, index]).normal(0, 0.1, x.shape)
+        return x + torch.from_numpy(noise).float(), y
+
+
+def test_dataloader_workers_build_the_same_batches_as_the_training_process(tmp_path):
+    """num_workers only moves the batch building into other processes: the weights and the
+    log come out the same as with 0, and a resume may change it."""
+    train_ds, val_ds = _data()
+    results = {}
+    for workers in (0, 2):
+        model = _model()
+        train(model, _loss, _Augmenting(*train_ds.tensors), _Augmenting(*val_ds.tensors),
+              replace(CONFIG, num_workers=workers), tmp_path / str(workers),
+              data_digest="digest-1", model_config={"width": 4})
+        results[workers] = model.state_dict(), _log(tmp_path / str(workers))
+    (s0, log0), (s2, log2) = results[0], results[2]
+    assert all(torch.equal(s0[k], s2[k]) for k in s0)
+    assert log0 == log2
+    more = train(_model(), _loss, _Augmenting(*train_ds.tensors), _Augmenting(*val_ds.tensors),
+                 replace(CONFIG, epochs=3, num_workers=1), tmp_path / "0",
+                 data_digest="digest-1", model_config={"width": 4}, resume=True)
+    assert more.resumed_from == 2 and more.epochs_completed == 3
+
+
+def test_a_methods_num_workers_reaches_the_trainer_and_a_negative_one_is_refused():
+    from baselines.common.options import TrainingOptions
+
+    assert TrainingOptions(num_workers=2).trainer_config(0, "cpu").num_workers == 2
+    with pytest.raises(ValueError, match=r"^num_workers must be 0 .* \(got -1\)$"):
+        TrainingOptions(num_workers=-1).trainer_config(0, "cpu")
+
+
+def test_the_cosine_schedule_decays_to_zero_and_resumes_bit_for_bit(tmp_path):
+    from baselines.common.trainer import scheduled_lr
+
+    cosine = replace(CONFIG, lr_schedule="cosine")
+    steps = 5  # 36 samples in batches of 8
+    lrs = [scheduled_lr(cosine, step, steps) for step in range(1, 2 * steps + 1)]
+    assert lrs[0] == cosine.lr and all(a > b for a, b in pairwise(lrs))
+    assert 0 < lrs[-1] < cosine.lr / 30
+    assert {scheduled_lr(CONFIG, step, steps) for step in range(1, 11)} == {CONFIG.lr}
+    straight, _ = _run(tmp_path / "straight", cosine)
+    _crash_in_epoch_two.calls = 0  # killed in epoch 2, then the same command again
+    with pytest.raises(KeyboardInterrupt):
+        _run(tmp_path / "resumed", cosine, loss=_crash_in_epoch_two)
+    resumed, result = _run(tmp_path / "resumed", cosine, model=_model(), resume=True)
+    assert result.resumed_from == 1
+    s0, s1 = straight.state_dict(), resumed.state_dict()
+    assert all(torch.equal(s0[k], s1[k]) for k in s0)
+    constant, _ = _run(tmp_path / "constant")
+    assert not torch.equal(constant.state_dict()["4.weight"], s0["4.weight"])
+    with pytest.raises(ValueError, match=r"^lr_schedule must be one of constant, cosine "
+                                         r"\(got 'linear'\)$"):
+        replace(CONFIG, lr_schedule="linear")
+
+
+def test_a_checkpoint_from_before_lr_schedule_and_num_workers_still_resumes(tmp_path):
+    """Checkpoints written before these options existed lack them in both configs; they
+    trained with a constant lr in the training process, so they resume as such."""
+    from baselines.common.checkpoint import load_checkpoint, save_checkpoint
+
+    model, _ = _run(tmp_path, replace(CONFIG, epochs=1),
+                    model_config={"width": 4, "lr_schedule": "constant", "num_workers": 0})
+    last = tmp_path / "checkpoints" / "last"
+    info = read_checkpoint(last)
+    old = {"trainer": {k: v for k, v in info.config["trainer"].items()
+                       if k not in ("lr_schedule", "num_workers")}, "model": {"width": 4}}
+    optimizer = torch.optim.AdamW(model.parameters())
+    load_checkpoint(last, model, optimizer)
+    save_checkpoint(last, old, model, optimizer, epoch=1, data_digest=info.data_digest,
+                    extra=info.extra)
+    _, result = _run(tmp_path, model_config={"width": 4, "lr_schedule": "constant",
+                                             "num_workers": 0}, resume=True)
+    assert result.resumed_from == 1 and result.epochs_completed == 2
+    with pytest.raises(TrainingError, match=r"config differs in .*lr_schedule"):
+        _run(tmp_path, replace(CONFIG, epochs=3, lr_schedule="cosine"), resume=True)

@@ -1,0 +1,106 @@
+"""Training throughput against DataLoader workers, on real demonstrations.
+
+    python benchmarks/loader_workers.py .cache/fold-harness/datasets/all-ef3b9aca9a5081b8
+    python benchmarks/loader_workers.py DATASET --method cliport --workers 0,1,2 --batches 8
+
+With `num_workers` 0 (the default of every method's options) the training process builds
+each batch (the shared augmentation, a method's per-sample inputs such as Deng's graph
+sampling) and then runs the model, one after the other; with 1 or more, DataLoader
+processes build the next batches while the model runs. This script times the same
+`--batches` training steps of a method's preset (forward, backward, optimiser step, on the
+CPU) at each worker count, after `--warmup` untimed steps, and prints samples per second
+and each count's speed over 0 workers. The samples are spread evenly over the trainer's own
+train split (with augmentation; a multi-task dataset stores its tasks one after another),
+so every count sees the same batches of every task.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import torch
+from torch.utils.data import DataLoader, Subset
+
+from harness.data import DemoDataset
+
+# the methods whose training modules share `datasets(dataset, config, seed)`
+# (BiFold's also takes its context length)
+METHODS = ("deng", "cliport", "foldsformer")
+
+
+def _parse_workers(text: str) -> list[int]:
+    try:
+        counts = [int(part) for part in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"--workers wants counts like 0,1 (got {text!r})") from None
+    if not counts or min(counts) < 0:
+        raise argparse.ArgumentTypeError(f"--workers wants counts of 0 or more (got {text!r})")
+    return counts
+
+
+def time_steps(module, config, train, workers: int, batches: int, warmup: int) -> float:
+    """Seconds for `batches` training steps with `workers` DataLoader processes."""
+    model = module.build_model(config, 0)
+    model.train()
+    loss_fn = module.loss_function(config)
+    optimiser = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad],
+                                  lr=config.lr)
+    count = min((batches + warmup) * config.batch_size, len(train))
+    spread = torch.linspace(0, len(train) - 1, count).round().long().tolist()
+    loader = DataLoader(Subset(train, spread), batch_size=config.batch_size,
+                        num_workers=workers)
+    start = None
+    for step, batch in enumerate(loader):
+        if step == warmup:
+            start = time.perf_counter()
+        loss = loss_fn(model, batch)
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+    if start is None:
+        raise SystemExit("loader_workers: the dataset has fewer than --warmup + 1 batches")
+    return time.perf_counter() - start
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("dataset", type=Path, help="a demonstration dataset directory")
+    parser.add_argument("--method", choices=METHODS, default="deng")
+    parser.add_argument("--preset", default="small")
+    parser.add_argument("--workers", type=_parse_workers, default=[0, 1],
+                        help="comma-separated DataLoader worker counts (default 0,1)")
+    parser.add_argument("--batches", type=int, default=10, help="timed steps per count")
+    parser.add_argument("--warmup", type=int, default=2, help="untimed steps first")
+    args = parser.parse_args(argv)
+    if args.batches < 1 or args.warmup < 0:
+        parser.error(f"--batches must be at least 1 and --warmup 0 or more "
+                     f"(got {args.batches} and {args.warmup})")
+    config_module = importlib.import_module(f"baselines.{args.method}.config")
+    if args.preset not in config_module.PRESETS:
+        parser.error(f"--preset {args.preset!r} is not one of "
+                     f"{', '.join(sorted(config_module.PRESETS))}")
+    module = importlib.import_module(f"baselines.{args.method}.training")
+    config = replace(config_module.PRESETS[args.preset], num_workers=0)
+    train, _ = module.datasets(DemoDataset(args.dataset), config, 0)
+    samples = args.batches * config.batch_size
+    print(f"{args.method} `{args.preset}`: {args.batches} steps of {config.batch_size} "
+          f"samples after {args.warmup} untimed, torch threads {torch.get_num_threads()}")
+    print("| DataLoader workers | seconds | samples/s | speed over 0 workers |")
+    print("|---:|---:|---:|---:|")
+    base = None
+    for workers in args.workers:
+        seconds = time_steps(module, config, train, workers, args.batches, args.warmup)
+        rate = samples / seconds
+        base = rate if workers == 0 else base
+        ratio = f"{rate / base:.2f}x" if base else "n/a (0 not timed first)"
+        print(f"| {workers} | {seconds:.1f} | {rate:.2f} | {ratio} |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
