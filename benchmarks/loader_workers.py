@@ -2,6 +2,7 @@
 
     python benchmarks/loader_workers.py .cache/fold-harness/datasets/all-ef3b9aca9a5081b8
     python benchmarks/loader_workers.py DATASET --method cliport --workers 0,1,2 --batches 8
+    python benchmarks/loader_workers.py DATASET --method-config '{"patch_size": 8}'
 
 With `num_workers` 0 (the default of every method's options) the training process builds
 each batch (the shared augmentation, a method's per-sample inputs such as Deng's graph
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import json
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -72,6 +74,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("dataset", type=Path, help="a demonstration dataset directory")
     parser.add_argument("--method", choices=METHODS, default="deng")
     parser.add_argument("--preset", default="small")
+    parser.add_argument("--method-config", type=json.loads, default={},
+                        help="JSON overrides of the preset, as `harness train` takes them")
     parser.add_argument("--workers", type=_parse_workers, default=[0, 1],
                         help="comma-separated DataLoader worker counts (default 0,1)")
     parser.add_argument("--batches", type=int, default=10, help="timed steps per count")
@@ -85,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--preset {args.preset!r} is not one of "
                      f"{', '.join(sorted(config_module.PRESETS))}")
     module = importlib.import_module(f"baselines.{args.method}.training")
-    config = replace(config_module.PRESETS[args.preset], num_workers=0)
+    config = replace(config_module.PRESETS[args.preset], **args.method_config)
     train, _ = module.datasets(DemoDataset(args.dataset), config, 0)
     samples = args.batches * config.batch_size
     print(f"{args.method} `{args.preset}`: {args.batches} steps of {config.batch_size} "
