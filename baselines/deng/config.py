@@ -29,6 +29,11 @@ ARMS = (1, 2)
 # over the points, about 100 times larger than the place BCE, so it leaves the shared
 # fusion to the pick (README.md, "Deng et al.", gives the measurement)
 PICK_LOSSES = ("bce", "cross_entropy")
+# "none" is Deng et al.'s place, decoded from the patch tokens alone; "pick" adds the fused
+# token of the picked point (the labelled one in training, the most likely one when acting)
+# to every patch token first, so that a place that depends on which corner or edge is
+# picked (Half, Triangle, the garments) can follow the pick, as CLIPort's transport does
+PLACE_CONDITIONINGS = ("none", "pick")
 
 
 @dataclass(frozen=True)
@@ -46,6 +51,8 @@ class DengConfig(TrainingOptions, FusionOptions, TextOptions):
     arms: pick and place heads per arm; 1 acts with the right arm (the unimanual tasks).
     pick_loss: "bce" (Deng's: a sigmoid per valid point against the one-hot of the labelled
     point, averaged over the valid points) or "cross_entropy" (a softmax over the points).
+    place_conditioning: "none" (Deng's) or "pick" (the place decoder also sees the picked
+    point's token; see PLACE_CONDITIONINGS).
     """
 
     text_model: str = CLIP_TEXT
@@ -69,6 +76,7 @@ class DengConfig(TrainingOptions, FusionOptions, TextOptions):
     # training
     pick_loss: str = "bce"
     pick_weight: float = 1.0  # the pick loss's weight against the place BCE
+    place_conditioning: str = "none"
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -76,6 +84,7 @@ class DengConfig(TrainingOptions, FusionOptions, TextOptions):
         check_choice("graph_encoder", self.graph_encoder, GRAPH_ENCODERS)
         check_choice("arms", self.arms, ARMS)
         check_choice("pick_loss", self.pick_loss, PICK_LOSSES)
+        check_choice("place_conditioning", self.place_conditioning, PLACE_CONDITIONINGS)
         if self.graph_encoder == "pretrained" and not self.graph_encoder_path:
             raise ValueError("graph_encoder 'pretrained' needs graph_encoder_path (a "
                              "safetensors file of the encoder's weights)")

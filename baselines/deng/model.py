@@ -13,7 +13,10 @@ GNN embedding. Heads, one pair per arm:
     pick    a LayerNorm + linear score per graph node: (B, arms, N) logits, padded
             nodes at -1e4 (classification over the sampled points)
     place   BiFold's 1x1-conv decoder (baselines/common/decoder.py, the same head as
-            Deng's ConvDecoder) on the patch tokens: (B, arms, H, W) logits
+            Deng's ConvDecoder) on the patch tokens: (B, arms, H, W) logits; with
+            `place_conditioning` "pick" the picked node's fused token, through a linear
+            layer per arm, is added to every patch token first (the labelled node when
+            `pick_nodes` is given, as in training, else the most likely one)
 """
 
 from __future__ import annotations
@@ -75,6 +78,8 @@ class DengModel(nn.Module):
                                   for _ in range(config.arms))
         self.place = nn.ModuleList(HeatmapDecoder(width, config.patch_size)
                                    for _ in range(config.arms))
+        self.pick_to_place = (nn.ModuleList(nn.Linear(width, width) for _ in range(config.arms))
+                              if config.place_conditioning == "pick" else None)
 
     def _lead(self, kind: int, tokens: torch.Tensor) -> torch.Tensor:
         """The modality's class token, then `tokens`, all plus its type token."""
@@ -100,8 +105,10 @@ class DengModel(nn.Module):
         return self._lead(GRAPH, self.graph_proj(padded))
 
     def forward(self, depth_input: torch.Tensor, points: torch.Tensor,
-                points_valid: torch.Tensor, instructions: list[str]
-                ) -> tuple[torch.Tensor, torch.Tensor]:
+                points_valid: torch.Tensor, instructions: list[str],
+                pick_nodes: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """pick_nodes (B, arms) int: the picked node per head, for a pick-conditioned
+        place (ignored otherwise); None picks the most likely node."""
         b = depth_input.shape[0]
         size = (int(depth_input.shape[-2]), int(depth_input.shape[-1]))
         valid = points_valid.to(torch.bool)
@@ -123,5 +130,13 @@ class DengModel(nn.Module):
         patches = fused[:, start:start + self.patches]
         pick = torch.stack([head(nodes)[..., 0] for head in self.pick], 1)
         pick = pick.masked_fill(~valid[:, None], PADDED_LOGIT)
-        place = torch.stack([head(patches, size) for head in self.place], 1)
+        if self.pick_to_place is None:
+            place = torch.stack([head(patches, size) for head in self.place], 1)
+            return pick, place
+        chosen = pick.argmax(-1) if pick_nodes is None else pick_nodes.to(pick.device).long()
+        rows = torch.arange(b, device=pick.device)
+        place = torch.stack([
+            head(patches + condition(nodes[rows, chosen[:, arm]])[:, None], size)
+            for arm, (head, condition) in enumerate(zip(self.place, self.pick_to_place,
+                                                        strict=True))], 1)
         return pick, place

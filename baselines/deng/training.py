@@ -41,8 +41,11 @@ def build_model(config: DengConfig, seed: int, load_pretrained: bool = True) -> 
 
 
 def forward_batch(model: nn.Module, batch: dict[str, Any]) -> tuple[torch.Tensor, torch.Tensor]:
+    """The model on a training batch; a pick-conditioned place sees the labelled pick
+    (teacher forcing), so that it learns where to place from the right corner."""
+    labels = batch["pick_node"][:, head_arms(model.config)]
     return model(batch["depth_input"], batch["points"], batch["points_valid"],
-                 batch["instruction"])
+                 batch["instruction"], pick_nodes=labels)
 
 
 def pick_loss(logits: torch.Tensor, labels: torch.Tensor, valid: torch.Tensor,

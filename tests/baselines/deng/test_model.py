@@ -48,6 +48,32 @@ def test_one_training_step_lowers_the_loss_on_a_fixed_batch(dg, one_step):
     assert after < before
 
 
+def test_a_pick_conditioned_place_follows_the_picked_point_and_trains(dg, one_step):
+    """place_conditioning "pick": the place map changes with the node it is told was
+    picked; without one it uses the most likely node, which is what acting does; training
+    passes the labelled node (teacher forcing) and reaches the conditioning layer."""
+    config = replace(TINY, place_conditioning="pick")
+    batch = dg.training_batch(config, size=2, seed=2)
+    model = build_model(config, 0).eval()
+    inputs = (batch["depth_input"], batch["points"], batch["points_valid"],
+              batch["instruction"])
+    with torch.no_grad():
+        pick, free = model(*inputs)
+        chosen = pick.argmax(-1)
+        _, told = model(*inputs, pick_nodes=chosen)
+        _, other = model(*inputs, pick_nodes=(chosen + 1) % 10)
+    assert torch.equal(free, told)
+    assert not torch.allclose(told, other, atol=1e-4)
+    plain = build_model(TINY, 0).eval()
+    assert plain.pick_to_place is None
+    with torch.no_grad():  # Deng's place ignores the pick it is told
+        assert torch.equal(plain(*inputs)[1], plain(*inputs, pick_nodes=chosen + 1)[1])
+    model.train()
+    before, after = one_step(model, loss_function(config), batch, config.lr)
+    assert model.pick_to_place[0].weight.grad.abs().sum() > 0
+    assert after < before
+
+
 def test_the_pick_loss_is_dengs_bce_over_the_valid_points_only():
     """Deng et al.'s train.py: BCEWithLogits against a one-hot over the sampled points. The
     mean runs over a sample's valid points, so padding neither adds to it nor dilutes it."""
@@ -105,6 +131,7 @@ def test_a_pretrained_graph_encoder_is_loaded_and_frozen(tmp_path):
     ({"text_train": "lora"}, "text_train must be one of frozen, full"),
     ({"arms": 3}, "arms must be one of 1, 2"),
     ({"pick_loss": "focal"}, "pick_loss must be one of bce, cross_entropy"),
+    ({"place_conditioning": "text"}, "place_conditioning must be one of none, pick"),
     ({"image_size": 100}, "not a multiple of patch_size"),
 ])
 def test_bad_options_are_one_line_errors(changes, message):
