@@ -80,7 +80,7 @@ class TrainerConfig:
     """How to train; the method's own hyper-parameters go in `model_config`.
 
     epochs: total epochs (a resume trains the missing ones). batch_size, lr, weight_decay:
-    AdamW with a constant learning rate. seed: see the module docstring. device: "cpu",
+    AdamW, its learning rate following `lr_schedule`. seed: see the module docstring. device: "cpu",
     "cuda" or "auto" (CUDA when available). amp: mixed precision, used on CUDA only.
     lr_schedule: "constant" (lr throughout) or "cosine" (lr decayed to 0 along a half
     cosine over the run's epochs x steps per epoch, set at every step from the step alone,
