@@ -21,13 +21,14 @@ import argparse
 import importlib
 import json
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import torch
 from torch.utils.data import DataLoader, Subset
 
 from harness.data import DemoDataset
+from harness.methods.config import resolve_config
+from harness.methods.registry import get_method
 
 # the methods whose training modules share `datasets(dataset, config, seed)`
 # (BiFold's also takes its context length)
@@ -45,8 +46,10 @@ def _parse_workers(text: str) -> list[int]:
     return counts
 
 
-def time_steps(module, config, train, workers: int, batches: int, warmup: int) -> float:
-    """Seconds for `batches` training steps with `workers` DataLoader processes."""
+def time_steps(module, config, train, workers: int, batches: int, warmup: int
+               ) -> tuple[float, int]:
+    """(seconds, samples) of up to `batches` training steps with `workers` DataLoader
+    processes (fewer where the train split is short)."""
     model = module.build_model(config, 0)
     model.train()
     loss_fn = module.loss_function(config)
@@ -66,7 +69,7 @@ def time_steps(module, config, train, workers: int, batches: int, warmup: int) -
         optimiser.step()
     if start is None:
         raise SystemExit("loader_workers: the dataset has fewer than --warmup + 1 batches")
-    return time.perf_counter() - start
+    return time.perf_counter() - start, count - warmup * config.batch_size
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -84,21 +87,22 @@ def main(argv: list[str] | None = None) -> int:
     if args.batches < 1 or args.warmup < 0:
         parser.error(f"--batches must be at least 1 and --warmup 0 or more "
                      f"(got {args.batches} and {args.warmup})")
-    config_module = importlib.import_module(f"baselines.{args.method}.config")
-    if args.preset not in config_module.PRESETS:
-        parser.error(f"--preset {args.preset!r} is not one of "
-                     f"{', '.join(sorted(config_module.PRESETS))}")
+    method = get_method(args.method)
+    try:  # the presets and one-line refusals of `harness train --method-config`
+        config = method.config_class(**resolve_config(method, args.preset,
+                                                      args.method_config))
+    except ValueError as err:
+        parser.error(str(err))
     module = importlib.import_module(f"baselines.{args.method}.training")
-    config = replace(config_module.PRESETS[args.preset], **args.method_config)
     train, _ = module.datasets(DemoDataset(args.dataset), config, 0)
-    samples = args.batches * config.batch_size
     print(f"{args.method} `{args.preset}`: {args.batches} steps of {config.batch_size} "
           f"samples after {args.warmup} untimed, torch threads {torch.get_num_threads()}")
     print("| DataLoader workers | seconds | samples/s | speed over 0 workers |")
     print("|---:|---:|---:|---:|")
     base = None
     for workers in args.workers:
-        seconds = time_steps(module, config, train, workers, args.batches, args.warmup)
+        seconds, samples = time_steps(module, config, train, workers, args.batches,
+                                      args.warmup)
         rate = samples / seconds
         base = rate if workers == 0 else base
         ratio = f"{rate / base:.2f}x" if base else "n/a (0 not timed first)"
