@@ -30,6 +30,7 @@ __all__ = [
     "ccw_rotation",
     "gaussian_target",
     "gaussian_targets",
+    "heatmap_cross_entropy",
     "pixel_centres",
     "rotated_crops",
     "soft_argmax",
@@ -111,6 +112,24 @@ def gaussian_targets(points_uv: Sequence[torch.Tensor] | torch.Tensor, height: i
     """(B, H, W) targets, one per item of `points_uv` ((B, 2), (B, K, 2), or a list of
     (K_b, 2) tensors when the number of points varies)."""
     return torch.stack([gaussian_target(p, height, width, sigma_px) for p in points_uv])
+
+
+def heatmap_cross_entropy(logits: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+    """(B, H, W) logits and (B, H, W) non-negative targets -> (B,) cross-entropy of a
+    softmax over each map's pixels against its target normalised to sum 1.
+
+    A Gaussian target (`gaussian_targets`) makes this CLIPort's one-hot pixel cross-entropy
+    with the label spread over a few pixels. Unlike a per-pixel BCE averaged over the map
+    (about 0.005-0.02 whatever the map, as most pixels are far from the point), it is on
+    the scale of a cross-entropy over classes, so a pick loss of that kind does not drown
+    it; its minimum is the target's entropy, not 0.
+    """
+    if logits.shape != targets.shape or logits.ndim != 3:
+        raise ValueError(f"logits and targets must both be (B, H, W) (got "
+                         f"{tuple(logits.shape)} and {tuple(targets.shape)})")
+    probs = targets.flatten(1).float()
+    probs = probs / probs.sum(1, keepdim=True).clamp(min=1e-12)
+    return -(probs * F.log_softmax(logits.flatten(1).float(), 1)).sum(1)
 
 
 # -- read-out ------------------------------------------------------------------------------

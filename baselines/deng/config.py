@@ -29,6 +29,11 @@ ARMS = (1, 2)
 # over the points, about 100 times larger than the place BCE, so it leaves the shared
 # fusion to the pick (README.md, "Deng et al.", gives the measurement)
 PICK_LOSSES = ("bce", "cross_entropy")
+# "bce" is Deng et al.'s place loss, a per-pixel BCE against the Gaussian target averaged
+# over the map (0.005 for a perfect map, 0.021 for a constant one); "cross_entropy" is a
+# softmax over the pixels against the same target normalised (CLIPort's kind of loss,
+# baselines/common/heatmaps.py `heatmap_cross_entropy`), on the pick cross-entropy's scale
+PLACE_LOSSES = ("bce", "cross_entropy")
 # "none" is Deng et al.'s place, decoded from the patch tokens alone; "pick" adds the fused
 # token of the picked point (the labelled one in training, the most likely one when acting)
 # to every patch token first, so that a place that depends on which corner or edge is
@@ -51,6 +56,8 @@ class DengConfig(TrainingOptions, FusionOptions, TextOptions):
     arms: pick and place heads per arm; 1 acts with the right arm (the unimanual tasks).
     pick_loss: "bce" (Deng's: a sigmoid per valid point against the one-hot of the labelled
     point, averaged over the valid points) or "cross_entropy" (a softmax over the points).
+    place_loss: "bce" (Deng's: a per-pixel BCE against the Gaussian target, averaged over the
+    map) or "cross_entropy" (a softmax over the pixels against the normalised target).
     place_conditioning: "none" (Deng's) or "pick" (the place decoder also sees the picked
     point's token; see PLACE_CONDITIONINGS).
     """
@@ -76,6 +83,7 @@ class DengConfig(TrainingOptions, FusionOptions, TextOptions):
     # training
     pick_loss: str = "bce"
     pick_weight: float = 1.0  # the pick loss's weight against the place BCE
+    place_loss: str = "bce"
     place_conditioning: str = "none"
 
     def __post_init__(self) -> None:
@@ -84,6 +92,7 @@ class DengConfig(TrainingOptions, FusionOptions, TextOptions):
         check_choice("graph_encoder", self.graph_encoder, GRAPH_ENCODERS)
         check_choice("arms", self.arms, ARMS)
         check_choice("pick_loss", self.pick_loss, PICK_LOSSES)
+        check_choice("place_loss", self.place_loss, PLACE_LOSSES)
         check_choice("place_conditioning", self.place_conditioning, PLACE_CONDITIONINGS)
         if self.graph_encoder == "pretrained" and not self.graph_encoder_path:
             raise ValueError("graph_encoder 'pretrained' needs graph_encoder_path (a "

@@ -64,9 +64,14 @@ class DengPolicy(NetworkPolicy):
         probs = torch.softmax(pick, 0).numpy()
         uv = points_to_pixels(points[valid], observation.camera).astype(int)
         np.maximum.at(pick_map, (uv[:, 1], uv[:, 0]), probs[valid])
-        self._last = {"pick": pick_map, "place": torch.sigmoid(place).numpy()}
+        if self.deng_config.place_loss == "cross_entropy":  # trained as one softmax
+            place_map = torch.softmax(place.flatten(), 0).reshape(place.shape)
+        else:  # trained as a sigmoid per pixel
+            place_map = torch.sigmoid(place)
+        self._last = {"pick": pick_map, "place": place_map.numpy()}
 
     def last_heatmaps(self) -> dict[str, Any] | None:
-        """Pick probabilities splatted at the points' pixels, and the sigmoid place map
+        """Pick probabilities splatted at the points' pixels, and the place map as trained:
+        a sigmoid per pixel, or a softmax over the pixels with `place_loss` "cross_entropy"
         (harness/methods/base.py's picture hook)."""
         return self._last

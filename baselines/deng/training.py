@@ -3,7 +3,8 @@ the dataset, Gaussian targets, the seeded resumable trainer and the checkpoint f
 
 Loss: the pick's loss over each sample's valid points (the label is the point nearest the
 demonstrated pick; Deng's BCE against its one-hot by default, or a cross-entropy) plus the
-place heatmap's BCE against the shared Gaussian target (sigma 5 px), per acting arm.
+place heatmap's loss against the shared Gaussian target (sigma 5 px; Deng's per-pixel BCE by
+default, or a cross-entropy over the pixels), per acting arm.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from torch import nn
 
 from baselines.common.checkpoint import load_checkpoint, read_checkpoint
 from baselines.common.data import split_views
-from baselines.common.heatmaps import gaussian_targets
+from baselines.common.heatmaps import gaussian_targets, heatmap_cross_entropy
 from baselines.common.policy import POLICY_DIR
 from baselines.common.trainer import seed_everything, train_method
 from baselines.deng.config import DengConfig
@@ -67,9 +68,19 @@ def pick_loss(logits: torch.Tensor, labels: torch.Tensor, valid: torch.Tensor,
     return (per_point * weights).sum(-1) / weights.sum(-1).clamp(min=1)
 
 
+def place_loss(logits: torch.Tensor, targets: torch.Tensor, kind: str) -> torch.Tensor:
+    """(B,) place loss of (B, H, W) heatmap logits against (B, H, W) Gaussian targets:
+    "bce" is Deng et al.'s per-pixel BCE averaged over the map, "cross_entropy" a softmax
+    over the pixels (baselines/common/heatmaps.py `heatmap_cross_entropy`)."""
+    if kind == "cross_entropy":
+        return heatmap_cross_entropy(logits, targets)
+    return F.binary_cross_entropy_with_logits(logits, targets, reduction="none").mean((-2, -1))
+
+
 def loss_function(config: DengConfig):
-    """pick_weight * pick loss over points + BCE of the place heatmap, averaged over the
-    acting arms of the batch (the right arm's head only, with one arm)."""
+    """pick_weight * pick loss over points + place loss of the heatmap, summed over the
+    heads and averaged over each head's acting samples (the right arm's only, with one
+    arm)."""
 
     def loss_fn(model: nn.Module, batch: dict[str, Any]) -> torch.Tensor:
         pick, place = forward_batch(model, batch)
@@ -82,9 +93,8 @@ def loss_function(config: DengConfig):
             target = gaussian_targets(batch["place_px"][:, arm].cpu(), h, w, config.sigma_px)
             target = target.to(place.device, place.dtype)
             picked = pick_loss(pick[:, head], labels, valid, config.pick_loss)
-            bce = F.binary_cross_entropy_with_logits(
-                place[:, head], target, reduction="none").mean((-2, -1))
-            per_sample = config.pick_weight * picked + bce
+            placed = place_loss(place[:, head], target, config.place_loss)
+            per_sample = config.pick_weight * picked + placed
             if active is None:
                 total = total + per_sample.mean()
             else:

@@ -11,6 +11,7 @@ from baselines.common.heatmaps import (  # noqa: E402
     argmax_pixels,
     gaussian_target,
     gaussian_targets,
+    heatmap_cross_entropy,
     rotated_crops,
     soft_argmax,
 )
@@ -97,3 +98,19 @@ def test_rotated_crop_of_a_pattern_is_the_pattern_rotated():
     su = torch.cos(a) * du - torch.sin(a) * dv  # R^-1 d, R turning counter-clockwise
     sv = torch.sin(a) * du + torch.cos(a) * dv
     assert torch.allclose(crop, (31.0 + su) + 2 * (22.0 + sv), atol=1e-9)
+
+
+def test_heatmap_cross_entropy_is_least_for_the_target_itself():
+    """The cross-entropy against a normalised Gaussian target: at its minimum (the target's
+    entropy) when the softmax is the target, larger for a map peaked elsewhere or flat."""
+    targets = gaussian_targets(torch.tensor([[20.5, 10.5], [40.5, 30.5]]), H, W, 3.0)
+    probs = targets.flatten(1) / targets.flatten(1).sum(1, keepdim=True)
+    entropy = -(probs * probs.clamp(min=1e-30).log()).sum(1)
+    exact = heatmap_cross_entropy(probs.clamp(min=1e-30).log().reshape(2, H, W), targets)
+    assert torch.allclose(exact, entropy, atol=1e-4)
+    shifted = heatmap_cross_entropy(targets.flip(0) * 10.0, targets)
+    flat = heatmap_cross_entropy(torch.zeros(2, H, W), targets)
+    assert torch.all(exact < flat) and torch.all(flat < shifted)
+    assert torch.allclose(flat, torch.full((2,), float(torch.log(torch.tensor(H * W * 1.0)))))
+    with pytest.raises(ValueError, match="both be"):
+        heatmap_cross_entropy(torch.zeros(H, W), torch.zeros(H, W))

@@ -19,6 +19,7 @@ from baselines.deng.training import (  # noqa: E402
     build_policy,
     loss_function,
     pick_loss,
+    place_loss,
 )
 from harness.methods.registry import get_method  # noqa: E402
 
@@ -98,6 +99,35 @@ def test_the_pick_loss_is_dengs_bce_over_the_valid_points_only():
     assert torch.allclose(ce, torch.nn.functional.cross_entropy(logits, labels, reduction="none"))
 
 
+def test_the_place_cross_entropy_is_a_softmax_over_pixels_and_trains(dg, one_step):
+    """place_loss "cross_entropy": a softmax over the map's pixels against the normalised
+    Gaussian target, on the pick cross-entropy's scale where Deng's mean BCE is ~0.01;
+    Deng's BCE stays the default, and one step on it lowers the loss."""
+    torch.manual_seed(0)
+    logits = torch.randn(2, 8, 8)
+    target = torch.zeros(2, 8, 8)
+    target[0, 2, 3] = 1.0
+    target[1, 5, 1] = 1.0
+    ce = place_loss(logits, target, "cross_entropy")
+    want = torch.nn.functional.cross_entropy(logits.flatten(1), torch.tensor([19, 41]),
+                                             reduction="none")
+    assert torch.allclose(ce, want)  # a one-pixel target: CLIPort's one-hot loss
+    bce = place_loss(logits, target, "bce")
+    assert torch.allclose(bce, torch.nn.functional.binary_cross_entropy_with_logits(
+        logits, target, reduction="none").mean((-2, -1)))
+    assert TINY.place_loss == PRESETS["paper"].place_loss == "bce"
+    config = replace(TINY, place_loss="cross_entropy", pick_loss="cross_entropy")
+    model = build_model(config, 0).train()
+    before, after = one_step(model, loss_function(config), dg.training_batch(config, size=4,
+                                                                             seed=1), config.lr)
+    assert before > 1.0  # log(64 x 64) = 8.3 for the place at the start, not ~0.7
+    assert after < before
+    policy = build_policy(config, 0)
+    policy.act(dg.observation(*dg.square_cloth(100)))
+    place_map = policy.last_heatmaps()["place"]
+    assert np.isclose(place_map.sum(), 1.0, atol=1e-4)  # the picture shows the softmax
+
+
 def test_save_and_load_give_identical_outputs(dg, tmp_path):
     policy = build_policy(TINY, 3)
     obs = dg.observation(*dg.square_cloth(100))
@@ -131,6 +161,7 @@ def test_a_pretrained_graph_encoder_is_loaded_and_frozen(tmp_path):
     ({"text_train": "lora"}, "text_train must be one of frozen, full"),
     ({"arms": 3}, "arms must be one of 1, 2"),
     ({"pick_loss": "focal"}, "pick_loss must be one of bce, cross_entropy"),
+    ({"place_loss": "focal"}, "place_loss must be one of bce, cross_entropy"),
     ({"place_conditioning": "text"}, "place_conditioning must be one of none, pick"),
     ({"image_size": 100}, "not a multiple of patch_size"),
 ])
