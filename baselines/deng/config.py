@@ -120,12 +120,13 @@ TINY_TEXT = {"hidden_size": 32, "num_hidden_layers": 1, "num_attention_heads": 2
 # pretrained MiniLM text tower, frozen and cached per instruction, for CLIP (no downloads
 # here); the graph input exactly the paper's (200 points, 0.0125 m voxels, 0.045 m radius)
 # and the encoder 128-d but with SMALL_BLOCKS message-passing blocks instead of 10; the
-# depth seen at 112 px (7 x 7 patches of 16 px), a narrow, shallow fusion and 12 epochs
-# (about 44-52 minutes of training on 2 cores). Its pick is the cross-entropy over the
-# points, not Deng's BCE (the `paper` preset's): of the three 12-epoch CPU runs made, this
-# one scored best (si 52.5 / 0 / 0 / 46.2 / 1.7 %); the BCE pick, alone or with 14 x 14
-# patches and lr 1e-3, placed better but picked worse (Corner si 12.5 %). README.md,
-# "Deng et al.", gives the measurements.
+# depth seen at 112 px (14 x 14 patches of 8 px), a narrow, shallow fusion and 15 epochs
+# on a cosine schedule with one DataLoader worker (42 minutes of training on 2 cores).
+# Both heads are trained as cross-entropies, the pick over the points and the place over
+# the pixels, not with Deng's BCEs (the `paper` preset's): with the place's mean BCE the
+# pick term dominated the loss and the places missed by 40-70 px in every CPU run; with
+# the place's cross-entropy (results/README.md, "Deng et al.") the places land within
+# 8 px in about 80 % of the held-out steps.
 SMALL_BLOCKS = 2
 
 PRESETS: dict[str, DengConfig] = {
@@ -134,7 +135,9 @@ PRESETS: dict[str, DengConfig] = {
                        fusion_dim=32, fusion_layers=1, fusion_heads=2, epochs=1,
                        batch_size=4, lr=1e-3, val_fraction=0.0),
     "small": DengConfig(text_model=MINILM, text_max_length=24, gnn_blocks=SMALL_BLOCKS,
-                        image_size=112, fusion_dim=128, fusion_layers=2, fusion_heads=4,
-                        epochs=12, batch_size=16, lr=3e-4, pick_loss="cross_entropy"),
+                        image_size=112, patch_size=8, fusion_dim=128, fusion_layers=2,
+                        fusion_heads=4, epochs=15, batch_size=16, lr=1e-3, grad_clip=1.0,
+                        lr_schedule="cosine", num_workers=1, pick_loss="cross_entropy",
+                        place_loss="cross_entropy"),
     "paper": DengConfig(),
 }

@@ -116,6 +116,7 @@ def test_the_place_cross_entropy_is_a_softmax_over_pixels_and_trains(dg, one_ste
     assert torch.allclose(bce, torch.nn.functional.binary_cross_entropy_with_logits(
         logits, target, reduction="none").mean((-2, -1)))
     assert TINY.place_loss == PRESETS["paper"].place_loss == "bce"
+    assert PRESETS["small"].place_loss == "cross_entropy"  # the CPU runs' best
     config = replace(TINY, place_loss="cross_entropy", pick_loss="cross_entropy")
     model = build_model(config, 0).train()
     before, after = one_step(model, loss_function(config), dg.training_batch(config, size=4,
