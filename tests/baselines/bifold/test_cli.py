@@ -29,8 +29,8 @@ def test_run_trains_and_evaluates_the_tiny_preset(tmp_path):
          "--preset", "tiny", "--method-preset", "tiny", "--demos", "2", "--episodes", "1",
          "--split", "si", "--device", "cpu", "--workers", "1", "--no-progress",
          "--out", str(out), "--cache", str(tmp_path / "cache")],
-        # alone it takes about a minute; 900 s leaves room for a machine shared with a
-        # long evaluation, where 300 s ran out (a hang still fails)
+        # 300 s was enough in every CI run alone, and ran out in one that shared the cores
+        # with a long evaluation; 900 s leaves room for that (a hang still fails)
         capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stderr[-3000:]
     assert any(line.startswith("| bifold | corner |") for line in done.stdout.splitlines())
