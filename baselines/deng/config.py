@@ -82,7 +82,7 @@ class DengConfig(TrainingOptions, FusionOptions, TextOptions):
     arms: int = 1
     # training
     pick_loss: str = "bce"
-    pick_weight: float = 1.0  # the pick loss's weight against the place BCE
+    pick_weight: float = 1.0  # the pick loss's weight against the place loss
     place_loss: str = "bce"
     place_conditioning: str = "none"
 
