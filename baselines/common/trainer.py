@@ -65,8 +65,9 @@ LOG_COLUMNS = ("epoch", "step", "train_loss", "val_loss")
 # is what resuming is for; the others change how, not what, is computed (another device
 # resumes correctly, though not bit for bit).
 RESUMABLE_CHANGES = frozenset({"epochs", "device", "num_workers", "progress"})
-# options that older checkpoints' configs lack, with the value they trained with
-LATER_DEFAULTS = {"lr_schedule": "constant"}
+# options that older checkpoints' configs lack, with the value they trained with: the
+# trainer's, and methods' later options (Deng's place_conditioning and place_loss)
+LATER_DEFAULTS = {"lr_schedule": "constant", "place_conditioning": "none", "place_loss": "bce"}
 
 LossFn = Callable[[torch.nn.Module, Any], torch.Tensor]
 

@@ -274,3 +274,23 @@ def test_a_checkpoint_from_before_lr_schedule_and_num_workers_still_resumes(tmp_
     assert result.resumed_from == 1 and result.epochs_completed == 2
     with pytest.raises(TrainingError, match=r"config differs in .*lr_schedule"):
         _run(tmp_path, replace(CONFIG, epochs=3, lr_schedule="cosine"), resume=True)
+
+
+def test_a_checkpoint_from_before_a_methods_later_option_still_resumes(tmp_path):
+    """Deng's place_conditioning and place_loss came after checkpoints that lack them and
+    trained as their defaults ("none", "bce"): those resume, any other value is refused."""
+    from baselines.common.checkpoint import load_checkpoint, save_checkpoint
+
+    later = {"width": 4, "place_conditioning": "none", "place_loss": "bce"}
+    model, _ = _run(tmp_path, replace(CONFIG, epochs=1), model_config=later)
+    last = tmp_path / "checkpoints" / "last"
+    info = read_checkpoint(last)
+    old = {"trainer": info.config["trainer"], "model": {"width": 4}}
+    optimizer = torch.optim.AdamW(model.parameters())
+    load_checkpoint(last, model, optimizer)
+    save_checkpoint(last, old, model, optimizer, epoch=1, data_digest=info.data_digest,
+                    extra=info.extra)
+    with pytest.raises(TrainingError, match=r"config differs in .*place_loss"):
+        _run(tmp_path, model_config={**later, "place_loss": "cross_entropy"}, resume=True)
+    _, result = _run(tmp_path, model_config=later, resume=True)
+    assert result.resumed_from == 1 and result.epochs_completed == 2
