@@ -89,9 +89,15 @@ class SimConfig:
     # vertex moving fast may be a slip's recoil, which is physical (docs/simulator.md).
     glitch_max_stretch: float = 1.5
     # A vertex faster than this (m/s) is a glitch whatever its stretch: no recoil moves a
-    # vertex 10 cm in one step (48 m/s at dt 1/480). 0 turns the rule off, as before it
-    # existed (docs/simulator.md, "Contact glitches and the step guard").
-    glitch_throw_speed: float = 0.0
+    # vertex 10 cm in one step (48 m/s at dt 1/480; the fastest kept vertex of 60 clean
+    # `random` episodes moved 13.8 m/s, benchmarks/random_divergence.py). 0 turns the
+    # rule off, as before it existed (docs/simulator.md, "Contact glitches and the step
+    # guard").
+    glitch_throw_speed: float = 48.0
+    # Fast vertices joined by mesh edges to a glitched one are glitched too: the stretched
+    # rim of a thrown patch moves fast only because the patch pulls it. False: as before
+    # it existed.
+    glitch_spread: bool = True
     max_edge_stretch: float = 4.0  # edge length / rest length
     workspace_half_extent: float = 1.5  # |x|, |y| bound in metres
     workspace_min_z: float = -0.05
@@ -127,8 +133,11 @@ class SimConfig:
 
 # Fields left out of SimConfig.key() at these values: each is the behaviour the simulator
 # had before the field existed (glitch_max_stretch was a constant of pybullet_backend.py),
-# so caches written then keep their keys. Add a field here only with such a value.
-KEY_NEUTRAL_DEFAULTS: dict[str, object] = {"glitch_max_stretch": 1.5, "glitch_throw_speed": 0.0}
+# so a config at these values has the key it had then. Add a field here only with such a
+# value. The defaults of glitch_throw_speed and glitch_spread are not neutral: they changed
+# both presets' keys on purpose (docs/simulator.md, "Cache keys of later fields").
+KEY_NEUTRAL_DEFAULTS: dict[str, object] = {"glitch_max_stretch": 1.5, "glitch_throw_speed": 0.0,
+                                           "glitch_spread": False}
 
 
 PRESETS: dict[str, SimConfig] = {

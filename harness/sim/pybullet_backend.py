@@ -70,6 +70,10 @@ class PyBulletClothSim:
         self._rest_lengths = np.zeros(0)
         self._last_x: np.ndarray | None = None  # positions after the last step (the guard's)
         self._repairs = 0  # glitch steps undone since the last reset_repairs()
+        # The fastest vertex the guard let through as physical since the last action began
+        # (m/s; 0 if none): how close kept motion came to `glitch_throw_speed`
+        # (benchmarks/random_divergence.py prints it).
+        self.fastest_kept_speed = 0.0
         self._build_world()
 
     # ------------------------------------------------------------------ world
@@ -173,6 +177,25 @@ class PyBulletClothSim:
             np.add.at(count, dst[ok], 1.0)
         return total / np.maximum(count, 1.0)[:, None]
 
+    def _spread_over(self, region: np.ndarray, seeds: np.ndarray) -> np.ndarray:
+        """The vertices of `region` connected to a seed by mesh edges inside `region`.
+
+        Why: a contact glitch can throw a whole patch at once (Trousers si seed 2 of
+        `random`: 68 vertices, one 5 m in a step); the stretched vertices at its rim move
+        fast only because the thrown ones pull them, so they belong to the glitch too.
+        """
+        out = seeds.copy()
+        a, b = self._edges[:, 0], self._edges[:, 1]
+        inside = region[a] & region[b]
+        a, b = a[inside], b[inside]
+        while True:
+            grown = out.copy()
+            grown[b[out[a]]] = True
+            grown[a[out[b]]] = True
+            if np.array_equal(grown, out):
+                return out
+            out = grown
+
     def _vertex_stretch(self, x: np.ndarray) -> np.ndarray:
         """Per vertex, the largest stretch of its edges (1.0 for an edgeless vertex)."""
         out = np.ones(len(x))
@@ -240,6 +263,12 @@ class PyBulletClothSim:
                 glitched = self._vertex_stretch(before) < cfg.glitch_max_stretch
                 if cfg.glitch_throw_speed > 0:
                     glitched |= moved > cfg.glitch_throw_speed * cfg.timestep
+                if cfg.glitch_spread:
+                    glitched = self._spread_over(thrown, glitched & thrown)
+                kept = thrown & ~glitched
+                if kept.any():
+                    self.fastest_kept_speed = max(self.fastest_kept_speed,
+                                                  float(moved[kept].max()) / cfg.timestep)
                 thrown &= glitched
             if thrown.any():
                 self._repairs += 1
@@ -348,6 +377,7 @@ class PyBulletClothSim:
         speed = params.speed if params.speed is not None else cfg.gripper_speed
         x = self.positions()
         self._repairs = 0
+        self.fastest_kept_speed = 0.0
         grasps: list[np.ndarray] = []
         centres: list[np.ndarray] = []
         for move in moves:

@@ -30,22 +30,42 @@ def test_later_fields_leave_the_key_only_at_their_neutral_value():
     the old physics, and changes the key at any other value."""
     from harness.sim.config import KEY_NEUTRAL_DEFAULTS, SimConfig
 
-    base = SimConfig()
+    base = SimConfig().replace(**KEY_NEUTRAL_DEFAULTS)  # the simulator before the fields
     for name, neutral in KEY_NEUTRAL_DEFAULTS.items():
-        assert getattr(base, name) == neutral
         assert name not in base.key()
-        changed = base.replace(**{name: 48.0})
-        assert changed.key()[name] == 48.0
+        other = (not neutral) if isinstance(neutral, bool) else 2.5
+        changed = base.replace(**{name: other})
+        assert changed.key()[name] == other
         assert changed.key() != base.key()
+
+
+def test_the_glitch_rules_are_on_by_default_and_change_the_keys():
+    """glitch_throw_speed and glitch_spread are on in both presets (0 of 250 `random`
+    divergences, docs/simulator.md), so those keys differ from the old physics' ones."""
+    from harness.sim.config import KEY_NEUTRAL_DEFAULTS
+
+    for name in ("default", "tiny"):
+        cfg = get_preset(name)
+        assert cfg.glitch_throw_speed == 48.0 and cfg.glitch_spread is True
+        old = cfg.replace(glitch_throw_speed=0.0, glitch_spread=False)
+        assert "glitch_spread" in cfg.key() and "glitch_spread" not in old.key()
+        assert old.key() == {k: v for k, v in cfg.key().items()
+                             if k not in KEY_NEUTRAL_DEFAULTS}
 
 
 def test_preset_keys_are_pinned():
     """Every cache (initial states, references, demonstrations) and every run.json holds
     these keys: a change here re-makes every user's caches and refuses their resumes, so it
-    must be deliberate (docs/simulator.md, "Cache keys of later fields"). The values are
-    the keys the presets had at commit b3949e6."""
+    must be deliberate (docs/simulator.md, "Cache keys of later fields"). The keys changed
+    once, on purpose, when glitch_throw_speed and glitch_spread went on (the old physics,
+    of commit b3949e6 to 3cfcacb, had 2e750abf09b598ef and c9aac0923d1ec41c; checked
+    below)."""
     from harness.jsonvalues import parameters_digest
     from harness.sim.config import get_preset
 
-    pinned = {"default": "2e750abf09b598ef", "tiny": "c9aac0923d1ec41c"}
+    old_physics = {"glitch_throw_speed": 0.0, "glitch_spread": False}
+    before = {"default": "2e750abf09b598ef", "tiny": "c9aac0923d1ec41c"}
+    assert {name: parameters_digest(get_preset(name).replace(**old_physics).key())[:16]
+            for name in before} == before
+    pinned = {"default": "8e885a4fd131386d", "tiny": "d140a992f7cfd087"}
     assert {name: parameters_digest(get_preset(name).key())[:16] for name in pinned} == pinned
