@@ -31,6 +31,8 @@ import tempfile
 from pathlib import Path as FilePath
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from harness.camera import Camera
 from harness.sim.config import SimConfig, get_preset
@@ -177,25 +179,6 @@ class PyBulletClothSim:
             np.add.at(count, dst[ok], 1.0)
         return total / np.maximum(count, 1.0)[:, None]
 
-    def _spread_over(self, region: np.ndarray, seeds: np.ndarray) -> np.ndarray:
-        """The vertices of `region` connected to a seed by mesh edges inside `region`.
-
-        Why: a contact glitch can throw a whole patch at once (Trousers si seed 2 of
-        `random`: 68 vertices, one 5 m in a step); the stretched vertices at its rim move
-        fast only because the thrown ones pull them, so they belong to the glitch too.
-        """
-        out = seeds.copy()
-        a, b = self._edges[:, 0], self._edges[:, 1]
-        inside = region[a] & region[b]
-        a, b = a[inside], b[inside]
-        while True:
-            grown = out.copy()
-            grown[b[out[a]]] = True
-            grown[a[out[b]]] = True
-            if np.array_equal(grown, out):
-                return out
-            out = grown
-
     def _vertex_stretch(self, x: np.ndarray) -> np.ndarray:
         """Per vertex, the largest stretch of its edges (1.0 for an edgeless vertex)."""
         out = np.ones(len(x))
@@ -264,7 +247,7 @@ class PyBulletClothSim:
                 if cfg.glitch_throw_speed > 0:
                     glitched |= moved > cfg.glitch_throw_speed * cfg.timestep
                 if cfg.glitch_spread:
-                    glitched = self._spread_over(thrown, glitched & thrown)
+                    glitched = spread_over(self._edges, thrown, glitched & thrown)
                 kept = thrown & ~glitched
                 if kept.any():
                     self.fastest_kept_speed = max(self.fastest_kept_speed,
@@ -479,3 +462,19 @@ def _split_shared(x: np.ndarray, grasps: list[np.ndarray], centres: list[np.ndar
     to_second = shared[d1 < d0]
     to_first = shared[d1 >= d0]
     return [np.setdiff1d(grasps[0], to_second), np.setdiff1d(grasps[1], to_first)]
+
+
+def spread_over(edges: np.ndarray, region: np.ndarray, seeds: np.ndarray) -> np.ndarray:
+    """The vertices of `region` joined to a seed by a path of mesh edges inside `region`.
+
+    Why: a contact glitch can throw a whole patch at once (Trousers si seed 2 of `random`:
+    68 vertices, one 5 m in a step); the stretched vertices at its rim move fast only
+    because the thrown ones pull them, so they belong to the glitch too (config.py,
+    `glitch_spread`).
+    """
+    n = len(region)
+    inside = region[edges[:, 0]] & region[edges[:, 1]]
+    a, b = edges[inside, 0], edges[inside, 1]
+    graph = coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    return region & np.isin(labels, labels[seeds & region])
