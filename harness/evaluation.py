@@ -92,11 +92,17 @@ class EvalConfig:
         return parameters_digest(self.identity())[:16]
 
     def identity(self) -> dict:
-        """What makes two runs the same run (resuming into another one is refused)."""
+        """What makes two runs the same run (resuming into another one is refused).
+
+        The preset's physics (`SimConfig.key()`) is part of it, not only its name: records
+        made before a physics change must not be resumed or re-summarised as the new
+        physics' (docs/simulator.md, "Cache keys of later fields").
+        """
         return {
             "record_format": RECORD_FORMAT,
             "method": self.method, "task": self.task, "splits": list(self.splits),
             "episodes": self.episodes, "seed": self.seed, "sim_preset": self.sim_preset,
+            "sim_config": get_preset(self.sim_preset).key(),
             "camera": self.camera.to_dict(), "checkpoint": self.checkpoint,
             "method_config": self.method_config, "threshold_m": self.threshold_m,
         }

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from harness.intervals import Outcome
+from harness.jsonvalues import parameters_digest
 from harness.records import read_records
 
 SUMMARY = "summary.json"  # harness.evaluation.SUMMARY, without importing the simulator
@@ -46,6 +47,10 @@ class MeasuredCell:
     seeds: tuple[int, ...]
     preset: str
     source: Path  # the run directory
+    # the first 8 hex digits of the digest of the preset's SimConfig.key() (the digests
+    # tests/sim/test_config.py pins): the same preset name has had two physics
+    # (docs/simulator.md, "Cache keys of later fields"); None for a summary without it
+    physics: str | None = None
     outcomes: dict[EpisodeKey, Outcome] | None = None  # None: records not read or unusable
     outcomes_note: str | None = None  # why outcomes is None, when records were asked for
 
@@ -132,8 +137,14 @@ def summary_cells(summary: dict, source: Path, rate: str,
             episodes=int(stats["episodes"]), scored_episodes=int(stats["scored_episodes"]),
             seeds=tuple(summary.get("episode_seeds", ())),
             preset=str(summary.get("sim_preset", "?")), source=source,
-            outcomes=outcomes, outcomes_note=note))
+            physics=physics_of(summary), outcomes=outcomes, outcomes_note=note))
     return cells
+
+
+def physics_of(summary: dict) -> str | None:
+    """The short physics digest of a summary's `sim_config` (None when it has none)."""
+    key = summary.get("sim_config")
+    return parameters_digest(key)[:8] if isinstance(key, dict) else None
 
 
 def load_cells(paths: Sequence[Path], rate: str, with_outcomes: bool = False

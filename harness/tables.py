@@ -207,7 +207,8 @@ def _published_cell(options: TableOptions, method: str, split: str, column: _Col
 def _provenance(cell: MeasuredCell) -> str:
     scored = ("" if cell.scored_episodes == cell.episodes
               else f" ({cell.scored_episodes} scored)")
-    return (f"preset {cell.preset}, episode seeds {seeds_text(cell.seeds)}, "
+    physics = "" if cell.physics is None else f" (physics {cell.physics})"
+    return (f"preset {cell.preset}{physics}, episode seeds {seeds_text(cell.seeds)}, "
             f"{cell.episodes} episodes per split{scored}")
 
 
@@ -253,6 +254,8 @@ def _compare_cell(index: dict, pair: tuple[str, str], split: str, column: _Colum
         return Cell(state=MISSING, note=a.outcomes_note or b.outcomes_note)
     if a.preset != b.preset:
         return Cell(state=MISSING, note=f"presets differ ({a.preset}, {b.preset})")
+    if a.physics != b.physics:
+        return Cell(state=MISSING, note=f"physics differ ({a.physics}, {b.physics})")
     difference = paired_difference(a.outcomes, b.outcomes)
     if difference.value is None:
         return Cell(state=MISSING, note=f"{difference.pairs} paired episodes with trials")

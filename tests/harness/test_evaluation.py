@@ -60,6 +60,20 @@ def test_resuming_into_a_run_with_other_parameters_is_refused(tmp_path, shared_c
         evaluate(_config(tmp_path, shared_cache, splits=("ut",), seed=5))
 
 
+def test_a_run_made_under_other_physics_is_refused(tmp_path, shared_cache):
+    """The same preset name with other physics (here the guard before glitch_throw_speed
+    and glitch_spread) is another run: its records are never resumed or re-summarised."""
+    from harness.sim.config import get_preset
+
+    config = _config(tmp_path, shared_cache, splits=("ut",))
+    old = dict(config.identity(), sim_config=get_preset("tiny").replace(
+        glitch_throw_speed=0.0, glitch_spread=False).key())
+    config.out.mkdir(parents=True)
+    (config.out / "run.json").write_text(json.dumps(old), encoding="utf-8")
+    with pytest.raises(ValueError, match=r"other parameters \(sim_config\)"):
+        evaluate(config)
+
+
 # -- issue #7: records whose parameters cannot be proven are refused ---------------------
 
 

@@ -32,7 +32,8 @@ Episode = list[tuple[bool, bool]]
 
 
 def _run(root: Path, method: str, task: str, splits: dict[str, list[Episode]],
-         demos: int | None = None, seed: int = 0, preset: str = "default") -> Path:
+         demos: int | None = None, seed: int = 0, preset: str = "default",
+         sim_config: dict | None = None) -> Path:
     """A run directory with records.jsonl and the summary.json harness.evaluation writes."""
     out = root / f"{method}-{task}-{preset}-{demos}-{seed}"
     out.mkdir(parents=True)
@@ -53,6 +54,8 @@ def _run(root: Path, method: str, task: str, splits: dict[str, list[Episode]],
                "episode_seeds": list(range(seed, seed + n)), "sim_preset": preset,
                "checkpoint": None if demos is None else "ckpt", "training": training,
                "splits": summary_splits}
+    if sim_config is not None:
+        summary["sim_config"] = sim_config
     (out / "summary.json").write_text(json.dumps(summary))
     (out / "records.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
     return out
@@ -224,6 +227,22 @@ def test_provenance_says_which_runs(tmp_path: Path, capsys) -> None:
                 and r["group"] == "Seen instructions")
     assert cell["state"] == "value" and float(cell["value"]) == 100.0
     assert "oracle-half-tiny" in cell["provenance"] and "4 of 4 steps" in cell["provenance"]
+
+
+def test_runs_of_two_physics_are_told_apart(tmp_path: Path, capsys) -> None:
+    """The same preset name before and after a physics change (docs/simulator.md): the
+    footnotes name each physics digest, and a paired difference across them is refused."""
+    from harness.jsonvalues import parameters_digest
+
+    new, old = {"glitch_spread": True, "timestep": 0.002}, {"timestep": 0.002}
+    _run(tmp_path, "bifold", "corner", {"si": _episodes(9, 10)}, demos=100, sim_config=old)
+    _run(tmp_path, "deng", "corner", {"si": _episodes(4, 10)}, demos=100, sim_config=new)
+    text = _table(capsys, str(tmp_path))
+    for key in (old, new):
+        assert f"preset default (physics {parameters_digest(key)[:8]}), episode seeds" in text
+    si = {row[0]: row[1:] for row in _rows(_table(
+        capsys, str(tmp_path), "--compare", "bifold", "deng"))["Seen instructions"]}
+    assert si["bifold - deng (paired)"][0] == "?"
 
 
 def test_compare_is_paired_over_shared_episodes(tmp_path: Path, capsys) -> None:
