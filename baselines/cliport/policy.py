@@ -14,7 +14,7 @@ import numpy as np
 import torch
 
 from baselines.cliport.inputs import observation_batch
-from baselines.common.heatmaps import argmax_pixels
+from baselines.common.heatmaps import argmax_pixels, pixel_softmax
 from baselines.common.policy import NetworkPolicy
 from harness.types import Action, Observation
 
@@ -67,8 +67,6 @@ class CLIPortPolicy(NetworkPolicy):
         observation acted on (harness/methods/base.py's picture hook)."""
         if self._last is None:
             return None
-        pick = torch.softmax(self._last.pick_logits.flatten(), 0).reshape(
-            self._last.pick_logits.shape)
-        place = torch.softmax(self._last.place_logits.flatten(), 0).reshape(
-            self._last.place_logits.shape).amax(0)
+        pick = pixel_softmax(self._last.pick_logits)
+        place = pixel_softmax(self._last.place_logits).amax(0)  # over rotations and pixels
         return {"pick": pick.numpy(), "place": place.numpy()}

@@ -178,6 +178,16 @@ def argmax_pixel(heatmap: torch.Tensor, mask: torch.Tensor | None = None
     return u, v
 
 
+def pixel_softmax(logits: torch.Tensor, start_dim: int = 0) -> torch.Tensor:
+    """One softmax over every element from `start_dim` on, in the input's shape.
+
+    The distribution a heatmap trained with `heatmap_cross_entropy` (or CLIPort's one-hot
+    loss over rotations and pixels) stands for: what the picture hooks draw and what
+    `soft_argmax` averages over.
+    """
+    return torch.softmax(logits.flatten(start_dim), -1).reshape(logits.shape)
+
+
 def soft_argmax(heatmap: torch.Tensor, temperature: float = 1.0) -> torch.Tensor:
     """(..., H, W) logits -> (..., 2) expected (u, v) under softmax(heatmap / temperature).
 
@@ -188,7 +198,7 @@ def soft_argmax(heatmap: torch.Tensor, temperature: float = 1.0) -> torch.Tensor
     if temperature <= 0:
         raise ValueError(f"temperature must be positive (got {temperature})")
     h, w = heatmap.shape[-2:]
-    probs = torch.softmax(heatmap.reshape(*heatmap.shape[:-2], h * w) / temperature, -1)
+    probs = pixel_softmax(heatmap / temperature, -2).reshape(*heatmap.shape[:-2], h * w)
     u, v = pixel_centres(h, w, device=heatmap.device, dtype=probs.dtype)
     return torch.stack([probs @ u.reshape(-1), probs @ v.reshape(-1)], -1)
 

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from baselines.common.heatmaps import argmax_pixel
+from baselines.common.heatmaps import argmax_pixel, pixel_softmax
 from baselines.common.policy import NetworkPolicy
 from baselines.deng.config import DengConfig
 from baselines.deng.data import graph_inputs
@@ -65,7 +65,7 @@ class DengPolicy(NetworkPolicy):
         uv = points_to_pixels(points[valid], observation.camera).astype(int)
         np.maximum.at(pick_map, (uv[:, 1], uv[:, 0]), probs[valid])
         if self.deng_config.place_loss == "cross_entropy":  # trained as one softmax
-            place_map = torch.softmax(place.flatten(), 0).reshape(place.shape)
+            place_map = pixel_softmax(place)
         else:  # trained as a sigmoid per pixel
             place_map = torch.sigmoid(place)
         self._last = {"pick": pick_map, "place": place_map.numpy()}

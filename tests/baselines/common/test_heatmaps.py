@@ -114,3 +114,15 @@ def test_heatmap_cross_entropy_is_least_for_the_target_itself():
     assert torch.allclose(flat, torch.full((2,), float(torch.log(torch.tensor(H * W * 1.0)))))
     with pytest.raises(ValueError, match="both be"):
         heatmap_cross_entropy(torch.zeros(H, W), torch.zeros(H, W))
+
+
+def test_pixel_softmax_is_one_distribution_over_the_trailing_dims():
+    from baselines.common.heatmaps import pixel_softmax
+
+    logits = torch.randn(3, 4, 5, generator=torch.Generator().manual_seed(0))
+    joint = pixel_softmax(logits)  # over rotations and pixels, as CLIPort's place
+    assert joint.shape == logits.shape and torch.isclose(joint.sum(), torch.tensor(1.0))
+    per_map = pixel_softmax(logits, -2)  # one per map, as soft_argmax reads a batch
+    assert torch.allclose(per_map.sum((-2, -1)), torch.ones(3))
+    assert torch.equal(per_map[1], pixel_softmax(logits[1]))
+    assert torch.equal(joint.argmax(), logits.argmax())
