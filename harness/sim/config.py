@@ -89,8 +89,8 @@ class SimConfig:
     # vertex moving fast may be a slip's recoil, which is physical (docs/simulator.md).
     glitch_max_stretch: float = 1.5
     # A vertex faster than this (m/s) is a glitch whatever its stretch: no recoil moves a
-    # vertex 10 cm in one step (48 m/s at dt 1/480; the fastest kept vertex of 60 clean
-    # `random` episodes moved 13.8 m/s, benchmarks/random_divergence.py). 0 turns the
+    # vertex 10 cm in one step (48 m/s at dt 1/480; the fastest vertex kept in 250 clean
+    # `random` episodes moved 19.2 m/s, benchmarks/random_divergence.py). 0 turns the
     # rule off, as before it existed (docs/simulator.md, "Contact glitches and the step
     # guard").
     glitch_throw_speed: float = 48.0

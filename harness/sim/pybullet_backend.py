@@ -14,8 +14,9 @@ Why it is built this way (measured on PyBullet 3.2.7, see docs/simulator.md and 
   capped;
 - every step is read back and guarded: PyBullet's self-collision response now and then
   throws one vertex 2 cm to 0.9 m in a single step while its springs are relaxed (a contact
-  glitch, not a spring instability: it vanishes with self-collision off). Such a step is
-  repaired (the thrown vertices put back, velocities zeroed) and counted in the report;
+  glitch, not a spring instability: it vanishes with self-collision off), or a whole patch
+  with its stretched rim. Such a step is repaired (the thrown vertices put back,
+  velocities zeroed) and counted in the report;
   more than `max_step_repairs` in one action, many vertices thrown at once (a real
   instability), or any other unphysical state raises
   SimulationDiverged (benchmarks/random_divergence.py, docs/simulator.md).
