@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harness.sim.config import PICK_PLACE_STYLES, SimConfig, get_preset
+from harness.sim.config import PICK_PLACE_STYLES, SimConfig, get_preset, parse_field_override
 from harness.sim.isolation import isolated_map
 from harness.sim.protocol import GripperMove, PickPlaceParams
 from tasks import get_task, list_tasks
@@ -132,9 +132,10 @@ def main() -> None:
                         help="SimConfig overrides, e.g. release_hold_seconds=0.2")
     args = parser.parse_args()
     base = get_preset(args.preset)
-    for item in args.set:
-        name, _, value = item.partition("=")
-        base = base.replace(**{name: type(getattr(base, name))(value)})
+    try:
+        base = base.replace(**dict(parse_field_override(item) for item in args.set))
+    except ValueError as err:
+        parser.error(str(err))
     if args.vertices is not None:
         base = base.replace(vertices_per_side=args.vertices)
     jobs = [Job(get_task(t).plan("si", seed), base.replace(pick_place_style=style), off)

@@ -54,25 +54,6 @@ def _outcome_of(job: tuple[RolloutSpec, dict[str, float | bool]]
     return _outcome(*job)
 
 
-def _parse_override(text: str) -> tuple[str, float | bool]:
-    """`FIELD=VALUE` for a numeric or true/false SimConfig field (a bad one is a one-line
-    error naming the valid fields)."""
-    name, sep, value = text.partition("=")
-    defaults = sim_config.SimConfig().__dict__
-    valid = sorted(k for k, v in defaults.items() if isinstance(v, bool | float | int))
-    if not sep or name not in valid:
-        raise argparse.ArgumentTypeError(f"--set {text!r}: expected FIELD=VALUE with a numeric "
-                                         "or true/false SimConfig field: " + ", ".join(valid))
-    if isinstance(defaults[name], bool):
-        if value.lower() not in ("true", "false", "1", "0"):
-            raise argparse.ArgumentTypeError(f"--set {text!r}: {name} is true or false")
-        return name, value.lower() in ("true", "1")
-    try:
-        return name, type(defaults[name])(value)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--set {text!r}: {value!r} is not a number") from None
-
-
 def _speeds(values: list[float]) -> str:
     """'max / median' of fastest-kept speeds in m/s ('-' for none)."""
     if not values:
@@ -90,13 +71,16 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+",
                         help="these seeds instead of --first-seed/--episodes")
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--set", dest="overrides", type=_parse_override, action="append",
-                        default=[], metavar="FIELD=VALUE",
-                        help="change a numeric field of the preset (repeatable)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="FIELD=VALUE",
+                        help="change a field of the preset (repeatable)")
     args = parser.parse_args()
     seeds = args.seeds or list(range(args.first_seed, args.first_seed + args.episodes))
-    overrides = dict(args.overrides)
-    sim_config.get_preset(args.preset).replace(**overrides)  # a bad value fails here, once
+    try:
+        overrides = dict(sim_config.parse_field_override(o) for o in args.overrides)
+        sim_config.get_preset(args.preset).replace(**overrides)  # a bad value fails here, once
+    except ValueError as err:
+        parser.error(str(err))
     changed = "".join(f", {k}={v}" for k, v in overrides.items())
     print(f"random policy, si split, preset {args.preset}{changed}, {len(seeds)} episodes per "
           f"task (seeds {seeds[0]}..{seeds[-1]})", flush=True)

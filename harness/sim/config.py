@@ -153,6 +153,27 @@ PRESETS: dict[str, SimConfig] = {
 }
 
 
+def parse_field_override(text: str) -> tuple[str, float | int | bool | str]:
+    """`FIELD=VALUE` for a SimConfig field (a number, true/false or text), as the
+    benchmarks' `--set` takes it; a bad one raises a one-line ValueError naming the valid
+    fields (a bad text value is refused by SimConfig itself)."""
+    name, sep, value = text.partition("=")
+    defaults = SimConfig().__dict__
+    if not sep or name not in defaults:
+        raise ValueError(f"--set {text!r}: expected FIELD=VALUE with a SimConfig field: "
+                         + ", ".join(sorted(defaults)))
+    if isinstance(defaults[name], str):
+        return name, value
+    if isinstance(defaults[name], bool):
+        if value.lower() not in ("true", "false", "1", "0"):
+            raise ValueError(f"--set {text!r}: {name} is true or false")
+        return name, value.lower() in ("true", "1")
+    try:
+        return name, type(defaults[name])(value)
+    except ValueError:
+        raise ValueError(f"--set {text!r}: {value!r} is not a number") from None
+
+
 def get_preset(name: str) -> SimConfig:
     """The named preset; a bad name raises a one-line ValueError naming the choices."""
     try:

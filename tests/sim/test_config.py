@@ -69,3 +69,16 @@ def test_preset_keys_are_pinned():
             for name in before} == before
     pinned = {"default": "8e885a4fd131386d", "tiny": "d140a992f7cfd087"}
     assert {name: parameters_digest(get_preset(name).key())[:16] for name in pinned} == pinned
+
+
+def test_field_overrides_parse_numbers_and_booleans_and_refuse_the_rest():
+    from harness.sim.config import parse_field_override
+
+    assert parse_field_override("glitch_throw_speed=24") == ("glitch_throw_speed", 24.0)
+    assert parse_field_override("max_step_repairs=10") == ("max_step_repairs", 10)
+    assert parse_field_override("glitch_spread=false") == ("glitch_spread", False)
+    assert parse_field_override("pick_place_style=arc") == ("pick_place_style", "arc")
+    for bad in ("glitch_spred=1", "glitch_spread=maybe", "timestep=fast", "timestep"):
+        with pytest.raises(ValueError, match="--set") as info:
+            parse_field_override(bad)
+        assert "\n" not in str(info.value)
