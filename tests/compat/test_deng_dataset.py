@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import os
 import pickle
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -12,6 +15,7 @@ from harness.cli import main
 from harness.compat.softgym.conversions import depth_to_uint8
 from harness.compat.softgym.deng_dataset import export_deng, import_deng, write_deng_pickle
 from harness.data import DatasetWriter, DemoDataset, DemoEpisode, DemoStep
+from harness.safe_pickle import load as safe_load
 from tasks import get_task
 
 H = W = 32
@@ -66,9 +70,7 @@ def test_round_trip_through_all_pkl(tmp_path, with_done) -> None:
     multi = sum(1 for e in ours.episodes() for s in e.steps[:2] if s.training) // 2
     assert len(exported["instruction"]) == (n + (n - multi if with_done else 0))
     path = write_deng_pickle(exported, tmp_path / "All_2.pkl")
-    with open(path, "rb") as handle:
-        loaded = pickle.load(handle)
-    assert_same_pickles(loaded, exported)
+    assert_same_pickles(safe_load(path), exported)  # the restricted unpickler reads ours
     assert b"numpy._core" not in path.read_bytes()  # loadable by NumPy 1 (Python 3.6)
     back = DemoDataset(import_deng(path, tmp_path / "back", camera=Camera(width=W, height=H)))
     # the fields the format holds are identical: frames (depth at its 1/255 m), pixels,
@@ -98,3 +100,71 @@ def test_cli_export_and_import(tmp_path, capsys) -> None:
     bad.write_bytes(pickle.dumps({"depth": []}))
     assert main(["import-softgym", "--pkl", str(bad), "--out", str(tmp_path / "x")]) == 2
     assert "lacks key 'pick'" in capsys.readouterr().err
+
+
+class _Touch:
+    """Unpickling this runs `touch path`: what a crafted All_{n}.pkl can do to plain pickle."""
+
+    def __init__(self, path) -> None:
+        self.path = str(path)
+
+    def __reduce__(self):
+        return os.system, (f"touch {self.path}",)
+
+
+def _import_softgym(pkl, out) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "harness.cli", "import-softgym", "--pkl",
+                           str(pkl), "--out", str(out)], capture_output=True, text=True,
+                          timeout=120, check=False)
+
+
+def test_cli_refuses_a_crafted_pickle_before_it_runs(tmp_path) -> None:
+    marker = tmp_path / "pwned"
+    pkl = tmp_path / "All_1.pkl"
+    payload = {"depth": [_Touch(marker)], "pick": [], "place": [], "instruction": []}
+    pkl.write_bytes(pickle.dumps(payload, protocol=4))
+    done = _import_softgym(pkl, tmp_path / "out")
+    assert (done.returncode, done.stdout) == (2, "")
+    system = f"{os.system.__module__}.system"  # posix.system on Linux and macOS
+    assert done.stderr == (f"harness: error: {pkl}: refused to load pickle: it asks for "
+                           f"{system}, which a Deng/SoftGym dataset never holds (allowed: "
+                           "numpy arrays, dtypes and built-in containers)\n")
+    assert not marker.exists() and not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("content, reason", [
+    pytest.param(b"depth,pick,place\n1,2,3\n",
+                 "(it starts with b'depth,pick,place', not a pickle's header)", id="text"),
+    pytest.param(b"", "(the file is empty)", id="empty"),
+    pytest.param(pickle.dumps({"depth": [np.zeros((4, 4), np.uint8)]}, protocol=4)[:40],
+                 "(pickle data was truncated)", id="truncated"),
+])
+def test_cli_says_one_line_for_a_file_that_is_no_pickle(tmp_path, content, reason) -> None:
+    pkl = tmp_path / "All_1.pkl"
+    pkl.write_bytes(content)
+    done = _import_softgym(pkl, tmp_path / "out")
+    assert (done.returncode, done.stdout) == (2, "")
+    assert done.stderr.startswith(f"harness: error: {pkl}: not a readable pickle ")
+    assert done.stderr.endswith(f"{reason}; expected a Deng/SoftGym dataset\n")
+    assert done.stderr.count("\n") == 1 and not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"depth": [np.zeros(4)]}, "sample 0: depth is a float64 array of shape (4,); valid: an "
+                               "H x W uint8 array"),
+    ({"pick": ["corner"]}, "sample 0: pick is a str; valid: a pixel (u, v)"),
+    ({"instruction": [3]}, "sample 0: instruction is an int; valid: a str"),
+    ({"rgbs": [np.zeros((4, 4), np.uint8)]}, "sample 0: rgbs is a uint8 array of shape (4, 4); "
+                                             "valid: a uint8 array of shape (4, 4, 3) (the "
+                                             "depth's, by 3)"),
+    ({"success": 0}, "'success' is an int; valid: a list"),
+])
+def test_cli_says_one_line_for_a_pickle_of_the_wrong_content(tmp_path, capsys, change,
+                                                            message) -> None:
+    data = {"depth": [np.zeros((4, 4), np.uint8)], "pick": [np.zeros(2)],
+            "place": [np.ones(2)], "instruction": ["Fold it."], **change}
+    pkl = tmp_path / "All_1.pkl"
+    pkl.write_bytes(pickle.dumps(data, protocol=4))
+    assert main(["import-softgym", "--pkl", str(pkl), "--out", str(tmp_path / "out")]) == 2
+    assert capsys.readouterr().err == f"harness: error: {pkl}: {message}\n"
+    assert not (tmp_path / "out").exists()

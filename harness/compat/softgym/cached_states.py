@@ -19,7 +19,6 @@ are not part of the harness (README, "Coming from SoftGym").
 
 from __future__ import annotations
 
-import pickle
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from harness.compat.softgym.conversions import PARTICLE_RADIUS, particles_to_world
+from harness.safe_pickle import load as safe_load
 from harness.sim.config import SimConfig
 from harness.sim.garments import grid_mesh
 from harness.sim.mesh import ClothMesh
@@ -43,9 +43,9 @@ class SoftGymStart:
 
 def load_cached_states(path: str | Path) -> list[SoftGymStart]:
     """The starts of a SoftGym `(configs, states)` pickle or a Deng `{"configs",
-    "states"}` pickle, in file order; a one-line ValueError for anything else."""
-    with open(path, "rb") as handle:
-        data = pickle.load(handle)
+    "states"}` pickle, in file order; a one-line ValueError for anything else. The pickle
+    may hold only NumPy arrays, dtypes, scalars and built-in containers (safe_pickle.py)."""
+    data = safe_load(path, holds="a SoftGym cache of initial states")
     return starts_from(data, str(path))
 
 

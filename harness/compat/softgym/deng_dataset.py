@@ -17,6 +17,9 @@ positions, masks, world points or task names: the import derives the mask from t
 as their loader does, the world points through the camera and depth as the harness does
 (harness/actions.py), and stores no vertices.
 
+The pickle is read with harness/safe_pickle.py, which admits only NumPy arrays, dtypes and
+built-in containers: a crafted file is refused before any of its code runs.
+
 The pickle is written with protocol 4 (their Python 3.6 reads at most 4) and arrays
 pickled as `numpy.ndarray(shape, dtype, buffer)`, which every NumPy version unpickles.
 """
@@ -40,6 +43,7 @@ from harness.compat.softgym.conversions import (
 )
 from harness.data import DatasetWriter, DemoDataset, DemoEpisode, DemoStep, software_versions
 from harness.data.episode import ARMS
+from harness.safe_pickle import load as safe_load
 
 KEYS = ("depth", "pick", "place", "instruction", "success")
 DONE = np.array([0, 0])
@@ -142,8 +146,7 @@ def write_deng_pickle(data: dict[str, list], path: str | Path) -> Path:
 def read_deng_pickle(path: str | Path) -> dict[str, list]:
     """The dict of an `All_{n}.pkl`, checked: the keys create_dataset.py writes, lists of
     one length (`success` may be missing: all 0)."""
-    with open(path, "rb") as handle:
-        data = pickle.load(handle)
+    data = safe_load(path, holds="a Deng/SoftGym dataset")
     if not isinstance(data, dict):
         raise ValueError(f"{path} is not a Deng et al. dataset (a dict of lists); got "
                          f"{type(data).__name__}")
@@ -151,12 +154,52 @@ def read_deng_pickle(path: str | Path) -> dict[str, list]:
     if missing:
         raise ValueError(f"{path} lacks key {missing[0]!r}; valid datasets have "
                          + ", ".join(KEYS) + " (and rgbs)")
+    lists = [k for k in (*KEYS, "rgbs") if k in data]
+    for key in lists:
+        if not isinstance(data[key], (list, tuple, np.ndarray)):
+            raise ValueError(f"{path}: {key!r} is {_describe(data[key])}; valid: a list")
     n = len(data["instruction"])
     data.setdefault("success", [0] * n)
     lengths = {k: len(data[k]) for k in (*KEYS, "rgbs") if k in data}
     if len(set(lengths.values())) != 1:
         raise ValueError(f"{path} has lists of different lengths: {lengths}")
+    for i in range(n):
+        _check_sample(data, i, f"{path}: sample {i}")
     return data
+
+
+def _check_sample(data: dict[str, list], i: int, where: str) -> None:
+    """One-line errors for a sample the import could not read (create_dataset.py writes
+    H x W depth, H x W x 3 rgbs, (2,) pixels, a str instruction and an int success)."""
+    depth = data["depth"][i]
+    if not isinstance(depth, np.ndarray) or depth.ndim != 2 or depth.dtype.kind not in "biuf":
+        raise ValueError(f"{where}: depth is {_describe(depth)}; valid: an H x W uint8 array")
+    if "rgbs" in data:
+        rgb = data["rgbs"][i]
+        if (not isinstance(rgb, np.ndarray) or rgb.shape != (*depth.shape, 3)
+                or rgb.dtype.kind not in "biuf"):
+            raise ValueError(f"{where}: rgbs is {_describe(rgb)}; valid: a uint8 array of "
+                             f"shape {(*depth.shape, 3)} (the depth's, by 3)")
+    for key in ("pick", "place"):
+        try:
+            ok = np.asarray(data[key][i], dtype=np.float64).reshape(-1).size >= 2
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise ValueError(f"{where}: {key} is {_describe(data[key][i])}; valid: a pixel "
+                             "(u, v)")
+    if not isinstance(data["instruction"][i], str):
+        raise ValueError(f"{where}: instruction is {_describe(data['instruction'][i])}; "
+                         "valid: a str")
+    if not isinstance(data["success"][i], (int, np.integer, float, np.floating)):
+        raise ValueError(f"{where}: success is {_describe(data['success'][i])}; valid: 0 or 1")
+
+
+def _describe(value: object) -> str:
+    if isinstance(value, np.ndarray):
+        return f"a {value.dtype} array of shape {value.shape}"
+    name = type(value).__name__
+    return f"{'an' if name[0] in 'aeiou' else 'a'} {name}"
 
 
 def _sample_groups(success: list) -> list[tuple[list[int], int | None]]:
