@@ -13,7 +13,7 @@ import statistics
 from pathlib import Path
 from typing import Any
 
-from harness.records import append_record, repair_torn_tail, write_json_atomic
+from harness.records import append_json_line, repair_torn_tail, write_json_atomic
 
 TIMINGS_LOG = "timings.jsonl"
 TIMINGS = "timings.json"
@@ -23,7 +23,7 @@ def append_timing(out: Path, split: str, episode: int, run: str, episode_seconds
                   act_seconds: list[float]) -> None:
     """One episode's seconds; act_seconds is empty where the method acts inside the episode
     server (the privileged oracle), so nothing measured it."""
-    append_record(out / TIMINGS_LOG, {
+    append_json_line(out / TIMINGS_LOG, {
         "split": split, "episode": episode, "run": run,
         "episode_seconds": round(episode_seconds, 3),
         "act_seconds": [round(s, 4) for s in act_seconds]})
