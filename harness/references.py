@@ -3,7 +3,8 @@
 The success metric compares a method's cloth after each step with the oracle's cloth
 after the same step of the same episode. That reference depends only on the plan, the
 simulator preset and the camera (the oracle acts through pixels like everyone), so it is
-computed once per episode and kept as a small npz keyed by those parameters.
+computed once per episode and kept as a small npz keyed by those parameters and by the
+revisions of the code that computes it (harness/revisions.py).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from harness.atomic_files import atomic_write
 from harness.cache_files import BadEntry, read_npz_entry
 from harness.episodes import RolloutResult, RolloutSpec
 from harness.jsonvalues import parameters_digest
+from harness.revisions import generator_revision_fields
 from harness.sim.config import get_preset
 
 REFERENCE_FORMAT = 2  # 2: the cloth mask after each step (mask IoU)
@@ -31,11 +33,14 @@ class Reference:
 
 
 def reference_key(spec: RolloutSpec) -> str:
+    """The plan, the physics and the camera, and the revisions of the code that rolls them
+    out (the simulator's inside `SimConfig.key()`; harness/revisions.py)."""
     payload = {
         "format": REFERENCE_FORMAT,
         "plan": spec.plan.to_dict(),
         "sim": get_preset(spec.sim_preset).key(),
         "camera": spec.camera.to_dict(),
+        **generator_revision_fields(),
     }
     return parameters_digest(payload)[:20]
 

@@ -14,6 +14,19 @@ from dataclasses import asdict, dataclass, fields, replace
 #: Gripper styles of `SimConfig.pick_place_style` (see the field's comment).
 PICK_PLACE_STYLES = ("arc", "deng")
 
+#: The simulator's behaviour revision. The fields of a SimConfig name the physics; this
+#: number names the code that computes it (harness/sim: the backend and its step guard,
+#: settling, meshes and garments, rendering). Bump it in the change that makes that code
+#: compute other bytes for the same SimConfig: it is part of `SimConfig.key()`, so every
+#: cache (initial states, oracle references, demonstrations) and every run.json made
+#: before is keyed apart. tests/golden/ pins the bytes of the current revision
+#: (docs/simulator.md, "Changing behaviour").
+SIM_BEHAVIOUR_REVISION = 1
+#: The revision whose keys carry no revision entry: the simulator that the presets' keys of
+#: December 17, 2026 were made with (default 8e885a4f, tiny d140a992), which has computed
+#: the same bytes since, so the caches made under those keys stay valid.
+FIRST_SIM_REVISION = 1
+
 
 @dataclass(frozen=True)
 class SimConfig:
@@ -113,12 +126,15 @@ class SimConfig:
 
         Fields added after caches were first written leave the key while they hold the
         value that reproduces the physics from before them (KEY_NEUTRAL_DEFAULTS), so those
-        caches stay valid; any other value changes the key.
+        caches stay valid; any other value changes the key. So does a revision of the
+        simulator's code past FIRST_SIM_REVISION (`sim_revision`).
         """
         key = asdict(self)
         for name, neutral in KEY_NEUTRAL_DEFAULTS.items():
             if key[name] == neutral:
                 del key[name]
+        if SIM_BEHAVIOUR_REVISION != FIRST_SIM_REVISION:
+            key["sim_revision"] = SIM_BEHAVIOUR_REVISION
         return key
 
     def replace(self, **changes: object) -> SimConfig:
@@ -135,7 +151,10 @@ class SimConfig:
 # had before the field existed (glitch_max_stretch was a constant of pybullet_backend.py),
 # so a config at these values has the key it had then. Add a field here only with such a
 # value. The defaults of glitch_throw_speed and glitch_spread are not neutral: they changed
-# both presets' keys on purpose (docs/simulator.md, "Cache keys of later fields").
+# both presets' keys on purpose (docs/simulator.md, "Cache keys of later fields"). A change
+# of the code, not of a field, bumps SIM_BEHAVIOUR_REVISION instead: the backend constant
+# that became glitch_max_stretch had entered without one (docs/simulator.md, "Changing
+# behaviour").
 KEY_NEUTRAL_DEFAULTS: dict[str, object] = {"glitch_max_stretch": 1.5, "glitch_throw_speed": 0.0,
                                            "glitch_spread": False}
 

@@ -59,6 +59,7 @@ class ClothSetupLike(Protocol):
 
 
 def cache_key(spec: InitialStateSpec, config: SimConfig) -> str:
+    """Every parameter of the start; `config.key()` carries the simulator's revision."""
     return parameters_digest({"format": CACHE_FORMAT, "spec": asdict(spec),
                               "sim": config.key()})[:24]
 

@@ -53,15 +53,19 @@ def test_the_glitch_rules_are_on_by_default_and_change_the_keys():
                              if k not in KEY_NEUTRAL_DEFAULTS}
 
 
-def test_preset_keys_are_pinned():
+def test_preset_keys_are_pinned(monkeypatch):
     """Every cache (initial states, references, demonstrations) and every run.json holds
     these keys: a change here re-makes every user's caches and refuses their resumes, so it
     must be deliberate (docs/simulator.md, "Cache keys of later fields"). The keys changed
     once, on purpose, when glitch_throw_speed and glitch_spread went on (the old physics,
     of commit b3949e6 to 3cfcacb, had 2e750abf09b598ef and c9aac0923d1ec41c; checked
-    below)."""
+    below). They are the keys of the first simulator revision; a later revision changes
+    them all (tests/harness/test_cache_keys.py)."""
+    import harness.sim.config as sim_config
     from harness.jsonvalues import parameters_digest
     from harness.sim.config import get_preset
+
+    monkeypatch.setattr(sim_config, "SIM_BEHAVIOUR_REVISION", sim_config.FIRST_SIM_REVISION)
 
     old_physics = {"glitch_throw_speed": 0.0, "glitch_spread": False}
     before = {"default": "2e750abf09b598ef", "tiny": "c9aac0923d1ec41c"}
