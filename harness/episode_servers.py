@@ -35,7 +35,13 @@ from harness.action_checks import check_action
 from harness.episodes import MethodError, Reply, RolloutResult, RolloutSpec, serve_episode
 from harness.methods.base import Method, Policy
 from harness.methods.registry import get_method
-from harness.sim.isolation import IsolatedProcessDied, _context
+from harness.sim.isolation import (
+    IsolatedProcessDied,
+    ParentPipe,
+    _context,
+    prepare_child,
+    stop_processes,
+)
 from harness.types import Observation
 
 
@@ -153,7 +159,7 @@ def run_episodes(specs: Sequence[RolloutSpec], workers: int = 1, *, method: str 
             if isinstance(made, MethodError):
                 return RolloutResult(np.zeros((0, 3)), [], method_error=made)
         parent, child = ctx.Pipe(duplex=True)
-        process = ctx.Process(target=serve_episode, args=(child, spec, policy_here),
+        process = ctx.Process(target=_serve, args=(child, spec, policy_here),
                               name=f"fold-harness-episode-{index}")
         process.start()
         child.close()
@@ -198,11 +204,9 @@ def run_episodes(specs: Sequence[RolloutSpec], workers: int = 1, *, method: str 
                 ready = wait(idle, timeout=left) if idle else []
             _answer([s for s in running.values() if s.waiting is not None], maker,
                     chosen.batched)
-    finally:
+    finally:  # an error, an interrupt, or the consumer left: stop what still runs
+        stop_processes(server.process for server in running.values())
         for server in running.values():
-            if server.process.is_alive():  # type: ignore[attr-defined]
-                server.process.kill()  # type: ignore[attr-defined]
-            server.process.join()  # type: ignore[attr-defined]
             server.conn.close()
 
 
@@ -245,7 +249,7 @@ def serve_one(spec: RolloutSpec, answer: Callable[[Observation], tuple[Reply, fl
     that dies without a result raises `IsolatedProcessDied`.
     """
     parent, child = _context().Pipe(duplex=True)
-    process = _context().Process(target=serve_episode, args=(child, spec, answer is None),
+    process = _context().Process(target=_serve, args=(child, spec, answer is None),
                                  name="fold-harness-episode")
     started = time.monotonic()
     process.start()
@@ -269,10 +273,18 @@ def serve_one(spec: RolloutSpec, answer: Callable[[Observation], tuple[Reply, fl
             act_seconds.append(seconds)
             parent.send(reply)
     finally:
-        if process.is_alive():
-            process.kill()
-        process.join()
+        stop_processes([process])
         parent.close()
+
+
+def _serve(conn: Connection, spec: RolloutSpec, policy_here: bool) -> None:
+    """An episode server's entry point: `serve_episode`, quiet on Ctrl-C and when the
+    harness that started it is gone (harness.sim.isolation.prepare_child)."""
+    prepare_child(conn)
+    try:
+        serve_episode(ParentPipe(conn), spec, policy_here)  # type: ignore[arg-type]
+    finally:
+        conn.close()
 
 
 def _exit_code(server: _Server) -> int | None:

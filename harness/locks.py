@@ -63,7 +63,7 @@ def exclusive_lock(path: Path, what: str, *, wait: bool = False,
             _HELD[key] = (fd, depth - 1)
         return
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
     try:
         if not _try_lock(fd):
             if not wait:

@@ -115,7 +115,7 @@ class DatasetWriter:
         self._tmp = tmp
         try:
             self._root = zarr_store.create_root(tmp)  # mode "w" empties the directory
-            self._lock_fd = os.open(tmp / WRITER_LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+            self._lock_fd = os.open(tmp / WRITER_LOCK, os.O_RDWR | os.O_CREAT, 0o666)
             fcntl.flock(self._lock_fd, fcntl.LOCK_EX)
             remove_stale_partials(self.path.parent)
             self._episodes = self._root.create_group(EPISODES_GROUP)

@@ -11,12 +11,22 @@ it starts in milliseconds with the imports done and no engine state. `fn` and it
 arguments must be picklable (a module-level function); its result comes back by pickle,
 and an exception it raises is re-raised in the caller with its type (SimulationDiverged
 keeps cause and detail).
+
+Interrupts: a terminal's Ctrl-C reaches every process of its foreground group, children
+included, but only the parent decides what an interrupt means (harness/cli.py prints one
+line), so children ignore SIGINT and are stopped by their parent. A child whose parent is
+gone (killed with SIGKILL, so their pipe closes) ends at once and quietly, as nobody is
+left to read its result or its traceback.
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import select
+import signal
+import threading
+import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator
 from multiprocessing.connection import Connection, wait
@@ -26,6 +36,7 @@ T = TypeVar("T")
 R = TypeVar("R")
 
 _PRELOAD = ["numpy", "harness.sim.quiet_pybullet", "harness.sim.pybullet_backend"]
+_STOP_GRACE_S = 2.0  # how long stopped children get to clean up before SIGKILL
 _CONTEXT: mp.context.BaseContext | None = None
 
 
@@ -40,22 +51,131 @@ def _context() -> mp.context.BaseContext:
         if "forkserver" in mp.get_all_start_methods():
             ctx = mp.get_context("forkserver")
             ctx.set_forkserver_preload(_PRELOAD)
+            _start_forkserver()
         else:  # pragma: no cover - Windows / exotic platforms
             ctx = mp.get_context("spawn")
         _CONTEXT = ctx
     return _CONTEXT
 
 
+def _start_forkserver() -> None:
+    """Start multiprocessing's forkserver with SIGINT blocked.
+
+    A blocked signal stays blocked across fork and exec, so the forkserver and every child
+    forked from it never get a terminal's Ctrl-C, not even while the forkserver's
+    interpreter starts, before any code of ours could ignore it (a Ctrl-C then printed a
+    traceback from inside `import multiprocessing`). Here the signal only waits: the
+    harness gets it as soon as the forkserver is started.
+    """
+    from multiprocessing import forkserver, resource_tracker
+
+    # first, on its own: it blocks SIGINT to start its process but then unblocks it, which
+    # would undo the block below (once it runs, the forkserver's call to it does nothing)
+    resource_tracker.ensure_running()
+    if not hasattr(signal, "pthread_sigmask"):  # pragma: no cover - not POSIX
+        forkserver.ensure_running()
+        return
+    before = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        forkserver.ensure_running()
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, before)
+
+
+class ParentGone(SystemExit):
+    """The parent of this child is gone, or stopped it: the child ends quietly (a
+    SystemExit, so multiprocessing prints no traceback and `finally` blocks still run)."""
+
+    def __init__(self) -> None:
+        super().__init__(0)
+
+
+def _parent_gone(signum: int, frame: object) -> None:
+    raise ParentGone
+
+
+def prepare_child(conn: Connection) -> None:
+    """The first thing every child of this module does: ignore Ctrl-C (its parent handles
+    it), end quietly on SIGTERM (its parent's way to stop it), and end the same way as soon
+    as the parent's end of `conn` closes, that is when the parent dies, even in the middle
+    of an episode (the forkserver that forked the child outlives the parent while any of
+    its children runs, so the child cannot wait for its parent process to go)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _parent_gone)
+    if hasattr(select, "poll"):
+        # a duplicate, so that the thread never polls a number the child closed and reused
+        watched = os.dup(conn.fileno())
+        threading.Thread(target=_stop_when_closed, args=(watched,), daemon=True,
+                         name="fold-harness-parent-watch").start()
+
+
+def _stop_when_closed(fd: int) -> None:
+    """Wait until the other end of the pipe or socket `fd` is closed everywhere (POLLHUP,
+    or POLLERR for a pipe's write end), then SIGTERM this process: `_parent_gone` runs in
+    the main thread, where its exception unwinds the episode and its `finally` blocks."""
+    poller = select.poll()
+    poller.register(fd, 0)  # no data events: only the hang-up and error ones, always on
+    while not poller.poll():  # blocks until one of them
+        pass
+    os.kill(os.getpid(), signal.SIGTERM)
+
+
+class ParentPipe:
+    """A child's end of its pipe to the parent: a closed pipe (the parent died) is
+    `ParentGone`, not an EOFError or BrokenPipeError traceback."""
+
+    _GONE = (EOFError, BrokenPipeError, ConnectionResetError)
+
+    def __init__(self, conn: Connection) -> None:
+        self._conn = conn
+
+    def send(self, obj: Any) -> None:
+        try:
+            self._conn.send(obj)
+        except self._GONE:
+            raise ParentGone from None
+
+    def recv(self) -> Any:
+        try:
+            return self._conn.recv()
+        except self._GONE:
+            raise ParentGone from None
+
+    def close(self) -> None:
+        self._conn.close()
+
+
+def stop_processes(processes: Iterable[Any], grace_s: float = _STOP_GRACE_S) -> None:
+    """Stop child processes: SIGTERM (a child of `prepare_child` cleans up and exits
+    quietly), then SIGKILL for any still alive after `grace_s`; all are joined."""
+    processes = list(processes)
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+    deadline = time.monotonic() + grace_s
+    for process in processes:
+        process.join(max(0.0, deadline - time.monotonic()))
+        if process.is_alive():
+            process.kill()
+            process.join()
+
+
 def _child(conn: Connection, fn: Callable[..., Any], args: tuple, kwargs: dict) -> None:
+    prepare_child(conn)
+    pipe = ParentPipe(conn)
     try:
         result = fn(*args, **kwargs)
         payload: tuple = ("ok", result)
+    except ParentGone:
+        raise
     except BaseException as exc:  # the caller re-raises it
         payload = ("error", exc, traceback.format_exc())
     try:
-        conn.send(payload)
+        pipe.send(payload)
+    except ParentGone:
+        raise
     except Exception as exc:  # result or exception not picklable
-        conn.send(("error", RuntimeError(f"isolated call's outcome could not be sent back: "
+        pipe.send(("error", RuntimeError(f"isolated call's outcome could not be sent back: "
                                          f"{exc!r}"), traceback.format_exc()))
     finally:
         conn.close()
@@ -93,9 +213,7 @@ class _Job:
         raise exc
 
     def kill(self) -> None:
-        if self.process.is_alive():
-            self.process.kill()
-        self.process.join()
+        stop_processes([self.process])
         self.reader.close()
 
 
@@ -125,5 +243,6 @@ def isolated_map(fn: Callable[[T], R], items: Iterable[T],
                 job = running.pop(reader)  # type: ignore[arg-type]
                 yield job.index, job.outcome()
     finally:
+        stop_processes(job.process for job in running.values())
         for job in running.values():
-            job.kill()
+            job.reader.close()

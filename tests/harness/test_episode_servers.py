@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 
@@ -18,7 +19,10 @@ def test_results_do_not_depend_on_workers_or_batching(tmp_path, shared_cache, pl
     one = _eval(tmp_path / "w1", shared_cache, plugin_env, "batched_centre", 1)
     two = _eval(tmp_path / "w2", shared_cache, plugin_env, "batched_centre", 2)
     assert one.returncode == 0 and two.returncode == 0, (one.stderr, two.stderr)
-    records = [sorted((tmp_path / d / "records.jsonl").read_text().splitlines())
+    # records in finishing order, each digest chained to the line before: compare content
+    records = [sorted(json.dumps({k: v for k, v in json.loads(line).items() if k != "digest"},
+                                 sort_keys=True)
+                      for line in (tmp_path / d / "records.jsonl").read_text().splitlines())
                for d in ("w1", "w2")]
     assert records[0] == records[1]
     summaries = [(tmp_path / d / "summary.json").read_text() for d in ("w1", "w2")]
