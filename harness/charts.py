@@ -9,8 +9,9 @@ of records.jsonl), so a bar and its table cell always agree.
 Layout: one subplot per split; tasks along x in the registry's order (the paper's column
 order); within a task one bar per run label (the method, plus its demonstrations when it
 was trained). A cell with no run, or whose rate has nothing to average, has no bar: a gap,
-never a bar of height 0. matplotlib is the optional extra `pictures` and is imported only
-when a chart is drawn.
+never a bar of height 0. What the table marks the chart marks too: a split with method
+errors or diverged episodes has a hatched bar, an untrained run is labelled so.
+matplotlib is the optional extra `pictures` and is imported only when a chart is drawn.
 """
 
 from __future__ import annotations
@@ -33,12 +34,15 @@ RESULTS = Path("results")
 BAR_GROUP_WIDTH = 0.8  # of the unit between two tasks
 FIRST = ("oracle",)  # the reference run leads each group
 LAST = ("noop", "random")  # the floors close it
+HATCH = "//"  # a bar whose split lost episodes to method errors or divergences
 
 
 def run_label(cell: MeasuredCell) -> str:
     """The legend entry of a cell's run: the method, and what a learner was trained on."""
     if not cell.learned:
         return cell.method
+    if cell.untrained:
+        return f"{cell.method} (untrained)"
     return f"{cell.method} ({cell.demos} demos)" if cell.demos is not None else (
         f"{cell.method} (checkpoint)")
 
@@ -75,6 +79,12 @@ def _pyplot_free_figure(width: float, height: float) -> Figure:
     return Figure(figsize=(width, height), layout="constrained")
 
 
+def lost_episodes(cell: MeasuredCell) -> bool:
+    """Whether the split had episodes scored as failed steps for a method error or a
+    divergence (harness.tables footnotes them and ranks none)."""
+    return bool(cell.method_error_episodes or cell.diverged_episodes)
+
+
 def _caption(cells: list[MeasuredCell], rate: str, interval: str, missing: int) -> str:
     presets: dict[str, set[int]] = {}
     for cell in cells:
@@ -85,6 +95,9 @@ def _caption(cells: list[MeasuredCell], rate: str, interval: str, missing: int) 
              f"{runs[0].upper()}{runs[1:]}."]
     if missing:
         parts.append(f"{missing} bar(s) without an interval (no usable records.jsonl).")
+    if any(lost_episodes(c) for c in cells if c.value is not None):
+        parts.append("Hatched: episodes of the split ended in a method error or diverged "
+                     "(scored as failed steps; `harness table` gives the counts).")
     return " ".join(parts)
 
 
@@ -106,7 +119,7 @@ def bar_chart(cells: list[MeasuredCell], rate: str, interval: str) -> Figure:
     missing_intervals = 0
     for ax, split in zip(axes, splits, strict=True):
         for k, label in enumerate(labels):
-            xs, heights, lows, highs = [], [], [], []
+            xs, heights, lows, highs, hatched = [], [], [], [], []
             for t, task in enumerate(tasks):
                 cell = index.get((label, task, split))
                 if cell is None or cell.value is None:
@@ -119,10 +132,14 @@ def bar_chart(cells: list[MeasuredCell], rate: str, interval: str) -> Figure:
                 heights.append(100 * cell.value)
                 lows.append(max(0.0, 100 * (cell.value - bounds[0])))  # rounding
                 highs.append(max(0.0, 100 * (bounds[1] - cell.value)))
+                hatched.append(lost_episodes(cell))
             if not xs:
                 continue
-            ax.bar(xs, heights, width * 0.92, color=colours[k], label=label,
-                   yerr=[lows, highs], capsize=2, error_kw={"elinewidth": 1})
+            bars = ax.bar(xs, heights, width * 0.92, color=colours[k], label=label,
+                          yerr=[lows, highs], capsize=2, error_kw={"elinewidth": 1})
+            for bar, hatch in zip(bars.patches, hatched, strict=True):
+                if hatch:
+                    bar.set_hatch(HATCH)
         ax.set_title(SPLIT_TITLES.get(split, split))
         ax.set_xticks(range(len(tasks)), tasks)
         ax.set_ylim(0, 105)

@@ -9,7 +9,11 @@ number of demonstrations comes from `summary["training"]["demos_per_task"]`
 A cell keeps where it came from (the run directory, its episode seeds, episode count and
 simulator preset), so a table can say which runs every number rests on, and optionally
 the per-episode outcomes of records.jsonl, which the bootstrap and the paired comparison
-resample (harness.intervals).
+resample (harness.intervals). It also keeps what makes its number no model's measure: the
+split's method-error and diverged episode counts, and whether the run was untrained (a
+learned method evaluated without a checkpoint); harness.tables marks those cells and
+ranks none of them. An untrained run is a learned run on 0 demonstrations, so it gets a
+column of its own and never stands in for a scripted method or a trained run.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from __future__ import annotations
 import json
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 
 from harness.intervals import Outcome
@@ -53,6 +58,12 @@ class MeasuredCell:
     physics: str | None = None
     outcomes: dict[EpisodeKey, Outcome] | None = None  # None: records not read or unusable
     outcomes_note: str | None = None  # why outcomes is None, when records were asked for
+    # the split's counts (harness.evaluation `_split_summary`, harness.metrics); 0 for a
+    # summary written before they were counted
+    method_error_episodes: int = 0
+    diverged_episodes: int = 0
+    reference_diverged_episodes: int = 0
+    untrained: bool = False  # a learned method without a checkpoint (see `is_untrained`)
 
 
 def find_summaries(paths: Sequence[Path]) -> list[Path]:
@@ -103,7 +114,33 @@ def episode_outcomes(records: Iterable[dict], split: str, rate: str) -> dict[Epi
     return outcomes
 
 
+@cache
+def _needs_training(method: str) -> bool:
+    """The method's `needs_training`; False for a method that does not load here (a plugin
+    not installed, or broken): a table reads stored results and must not fail on them, so
+    such a summary is taken at its word (no checkpoint, no training: scripted)."""
+    from harness.methods.registry import get_method
+
+    try:
+        return bool(type(get_method(method)).needs_training)
+    except Exception:  # whatever a plugin raises on import
+        return False
+
+
+def is_untrained(summary: dict) -> bool:
+    """Whether the run evaluated a learned method without a checkpoint (a randomly
+    initialised model): harness.evaluation writes `untrained` for it. A summary written
+    before that key is trained when it names a checkpoint or its method learns nothing."""
+    flag = summary.get("untrained")
+    if flag is not None:
+        return bool(flag)
+    return summary.get("checkpoint") is None and _needs_training(str(summary["method"]))
+
+
 def _demos(summary: dict) -> tuple[int | None, bool]:
+    """(demonstrations per task, learned); an untrained run learned from 0."""
+    if is_untrained(summary):
+        return 0, True
     training = summary.get("training")
     if training is None:
         return None, False
@@ -116,6 +153,7 @@ def summary_cells(summary: dict, source: Path, rate: str,
     """One cell per split of a summary; with `records`, each cell carries its episodes'
     outcomes when they add up to the summary's counts (otherwise a note says why not)."""
     demos, learned = _demos(summary)
+    untrained = is_untrained(summary)
     cells = []
     for split, stats in summary["splits"].items():
         trials = int(stats[RATE_TRIALS[rate]])
@@ -137,7 +175,11 @@ def summary_cells(summary: dict, source: Path, rate: str,
             episodes=int(stats["episodes"]), scored_episodes=int(stats["scored_episodes"]),
             seeds=tuple(summary.get("episode_seeds", ())),
             preset=str(summary.get("sim_preset", "?")), source=source,
-            physics=physics_of(summary), outcomes=outcomes, outcomes_note=note))
+            physics=physics_of(summary), outcomes=outcomes, outcomes_note=note,
+            method_error_episodes=int(stats.get("method_error_episodes", 0)),
+            diverged_episodes=int(stats.get("diverged_episodes", 0)),
+            reference_diverged_episodes=int(stats.get("reference_diverged_episodes", 0)),
+            untrained=untrained))
     return cells
 
 
@@ -154,8 +196,11 @@ def load_cells(paths: Sequence[Path], rate: str, with_outcomes: bool = False
     cells: dict[tuple, MeasuredCell] = {}
     for path in find_summaries(paths):
         summary = load_summary(path)
-        records = read_records(path.parent / RECORDS) if with_outcomes else None
-        for cell in summary_cells(summary, path.parent, rate, records):
+        # read even when no interval needs them: reading checks their digest chain
+        # (harness/records.py), so a run whose records were edited is refused, not shown
+        records = read_records(path.parent / RECORDS)
+        for cell in summary_cells(summary, path.parent, rate,
+                                  records if with_outcomes else None):
             key = (cell.method, cell.task, cell.split, cell.demos, cell.learned)
             if key in cells:
                 raise ValueError(f"two runs for {cell.method} on {cell.task} {cell.split}: "

@@ -10,7 +10,9 @@ left out of the best/second-best ranking (the oracle, the floors, differences).
 
 A cell is a value with an optional interval, or `missing` (no run: never shown as zero),
 `not_applicable` (`--`: the method does not apply), or `blank` (nothing to say, e.g. a
-published column for a method the paper does not list).
+published column for a method the paper does not list). A cell may carry flags, footnoted
+warnings about its number (a layout decides what they mean, e.g. method errors); a cell
+with `ranked` False is shown but, like an unranked row, never emphasised.
 """
 
 from __future__ import annotations
@@ -26,6 +28,15 @@ NOT_APPLICABLE_TEXT = "--"
 
 
 @dataclass(frozen=True)
+class Flag:
+    """A footnoted warning on a cell: its footnote key, and the footnote's text (which CSV,
+    having no footnotes, writes beside the cell)."""
+
+    key: str
+    text: str
+
+
+@dataclass(frozen=True)
 class Cell:
     state: str = VALUE
     value: float | None = None  # in display units (percent for rates)
@@ -34,6 +45,8 @@ class Cell:
     emphasis: str | None = None  # "best" or "second", set by `emphasise`
     marker: str | None = None  # a footnote key (provenance)
     note: str | None = None  # provenance in words, for CSV
+    flags: tuple[Flag, ...] = ()  # shown after the marker, in every format
+    ranked: bool = True  # False: never best or second, whatever its value
 
 
 @dataclass(frozen=True)
@@ -69,7 +82,7 @@ class Table:
 
 def _rank_key(cell: Cell, decimals: int) -> float | None:
     """Ranked on the printed number, as a reader compares them."""
-    if cell.state != VALUE or cell.value is None or cell.text is not None:
+    if cell.state != VALUE or cell.value is None or cell.text is not None or not cell.ranked:
         return None
     return round(cell.value, decimals)
 
@@ -79,7 +92,8 @@ def emphasise(table: Table, second: bool = True) -> Table:
 
     Competition ranking, as the paper's Table I: every value tied for first is bold; the
     second best is underlined only when the first is not tied (three methods at 100.0 leave
-    nothing second). Rows with `ranked` False are neither ranked nor emphasised."""
+    nothing second). Rows and cells with `ranked` False are neither ranked nor emphasised:
+    they take no place, so the best ranked value below them is still the best."""
     groups = []
     for group in table.groups:
         rows = [list(row.cells) for row in group.rows]
@@ -180,8 +194,9 @@ def _marked_cell(cell: Cell, decimals: int, markup: _Markup) -> str:
     interval = _interval(cell, decimals)
     if interval is not None:
         text += markup.interval.format(interval)
-    if cell.marker:
-        text += markup.marker.format(markup.escape(cell.marker))
+    keys = [key for key in (cell.marker, *(f.key for f in cell.flags)) if key]
+    if keys:
+        text += markup.marker.format(markup.escape(",".join(keys)))
     return text
 
 
@@ -273,12 +288,13 @@ def render_markdown(table: Table) -> str:
 # ---- CSV ----------------------------------------------------------------------------------
 
 CSV_FIELDS = ("group", "row", "column", "state", "value", "ci_low", "ci_high", "text",
-              "emphasis", "provenance")
+              "emphasis", "provenance", "flags")
 
 
 def render_csv(table: Table) -> str:
     """One line per cell (a tidy table): every cell with its state, interval, emphasis and
-    the runs it came from, for spreadsheets and scripts; the caption is not repeated."""
+    the runs it came from, for spreadsheets and scripts; the caption is not repeated. CSV
+    has no footnotes, so `flags` holds each flag's in full ("key: text", joined by " | ")."""
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(CSV_FIELDS)
@@ -289,7 +305,8 @@ def render_csv(table: Table) -> str:
                 value = "" if cell.value is None else cell.value
                 writer.writerow([group.title or "", row.label, " ".join(column.path),
                                  cell.state, value, low, high, cell.text or "",
-                                 cell.emphasis or "", cell.note or ""])
+                                 cell.emphasis or "", cell.note or "",
+                                 " | ".join(f"{f.key}: {f.text}" for f in cell.flags)])
     return out.getvalue().rstrip("\n")
 
 

@@ -21,6 +21,7 @@ from harness.table_render import (
     NOT_APPLICABLE_TEXT,
     Cell,
     Column,
+    Flag,
     Row,
     RowGroup,
     Table,
@@ -44,16 +45,26 @@ def _percent(value: float | None) -> str:
     return "n/a" if value is None else f"{100 * value:.1f}%"
 
 
+# what a printed row says beside a split's rate, so that no failed run reads as a number
+_ROW_PROBLEMS = (("method_error_episodes", "episodes with method errors"),
+                 ("diverged_episodes", "diverged episodes"))
+
+
 def summary_row(summary: dict, rate: str = DEFAULT_RATE) -> str:
-    """One Markdown row: method, task, then the chosen rate and mean error per split."""
+    """One Markdown row: method, task, then the chosen rate and mean error per split; an
+    untrained run and a split with method errors or divergences say so in the row."""
     validate_rate(rate)
-    cells = [summary["method"], summary["task"]]
+    method = summary["method"] + (" (untrained)" if summary.get("untrained") else "")
+    cells = [method, summary["task"]]
     for split, stats in summary["splits"].items():
         error = stats["mean_error_m"]
         error_text = "n/a" if error is None else f"{1000 * error:.1f} mm"
         count, unit = _RATE_BASIS[rate]
+        problems = [f"{stats[key]} {what}" for key, what in _ROW_PROBLEMS
+                    if stats.get(key)]
         cells.append(f"{SPLIT_TITLES.get(split, split)} {_percent(stats[rate])} "
-                     f"({stats[count]} {unit}, err {error_text})")
+                     f"({stats[count]} {unit}, err {error_text}"
+                     + "".join(f"; {p}" for p in problems) + ")")
     for split in summary.get("not_applicable_splits", {}):  # harness.evaluation
         cells.append(f"{SPLIT_TITLES.get(split, split)} not applicable")
     return "| " + " | ".join(cells) + " |"
@@ -205,11 +216,37 @@ def _published_cell(options: TableOptions, method: str, split: str, column: _Col
 
 
 def _provenance(cell: MeasuredCell) -> str:
+    # a diverged oracle reference leaves its episode unscored for every method run on the
+    # same preset and seeds alike, so it is said here and the cell is still ranked
     scored = ("" if cell.scored_episodes == cell.episodes
-              else f" ({cell.scored_episodes} scored)")
+              else f" ({cell.scored_episodes} scored: the oracle reference of "
+                   f"{cell.episodes - cell.scored_episodes} diverged)")
     physics = "" if cell.physics is None else f" (physics {cell.physics})"
     return (f"preset {cell.preset}{physics}, episode seeds {seeds_text(cell.seeds)}, "
             f"{cell.episodes} episodes per split{scored}")
+
+
+UNTRAINED_NOTE = ("untrained: a learned method evaluated without a checkpoint (a smoke "
+                  "test of a randomly initialised model)")
+
+
+def cell_warnings(cell: MeasuredCell) -> tuple[str, ...]:
+    """What makes a cell's number no trained model's measure, one footnote text each.
+
+    Method errors and divergences are scored as failed steps, so such a number looks like a
+    rate but partly counts crashes; a refused step (an action the protocol rejected) is the
+    method's own miss and is not a warning."""
+    lost = [(count, what) for count, what in (
+        (cell.method_error_episodes, "ended in a method error"),
+        (cell.diverged_episodes, "diverged")) if count]
+    notes = []
+    if lost:  # "20 of 20 episodes ended in a method error, 1 diverged (...)"
+        (count, what), *rest = lost
+        notes.append(", ".join([f"{count} of {cell.episodes} episodes {what}",
+                                *(f"{n} {w}" for n, w in rest)]) + " (scored as failed steps)")
+    if cell.untrained:
+        notes.append(UNTRAINED_NOTE)
+    return tuple(notes)
 
 
 class _Context:
@@ -236,11 +273,13 @@ def _interval(cell: MeasuredCell, interval: str | None, context: _Context
 
 def _value_cell(cell: MeasuredCell, options: TableOptions, context: _Context) -> Cell:
     provenance = _provenance(cell)
-    marker = context.provenances.setdefault(provenance, chr(ord("a") + len(context.provenances)))
+    marker = context.provenances.setdefault(provenance, _letter(len(context.provenances)))
     count = RATE_TRIALS[options.rate].replace("_", " ")
     note = f"{cell.source}; {provenance}; {cell.successes} of {cell.trials} {count}"
+    flags = tuple(Flag("", text) for text in cell_warnings(cell))  # keys: `_flag_keys`
     return Cell(value=None if cell.value is None else 100 * cell.value,
-                interval=_interval(cell, options.interval, context), marker=marker, note=note)
+                interval=_interval(cell, options.interval, context), marker=marker, note=note,
+                flags=flags, ranked=not flags)
 
 
 def _compare_cell(index: dict, pair: tuple[str, str], split: str, column: _Column,
@@ -260,9 +299,14 @@ def _compare_cell(index: dict, pair: tuple[str, str], split: str, column: _Colum
     if difference.value is None:
         return Cell(state=MISSING, note=f"{difference.pairs} paired episodes with trials")
     interval = difference.interval
+    # shown, with the warnings of both runs: errors count as failed steps in the difference
+    # as in the rates, and a difference row is never ranked anyway
+    flags = tuple(Flag("", text) for text in dict.fromkeys(cell_warnings(a)
+                                                          + cell_warnings(b)))
     return Cell(value=100 * difference.value, text=f"{100 * difference.value:+.1f}",
                 interval=None if interval is None else (100 * interval[0], 100 * interval[1]),
-                note=f"{difference.pairs} paired episodes; {a.source} vs {b.source}")
+                note=f"{difference.pairs} paired episodes; {a.source} vs {b.source}",
+                flags=flags, ranked=False)
 
 
 def _caption(options: TableOptions, learned: bool) -> str:
@@ -327,15 +371,49 @@ def results_table(cells: list[MeasuredCell], options: TableOptions) -> Table:
                 _compare_cell(index, options.compare, split, column, options.layout)
                 for column in columns), ranked=False, rule_above=True))
         groups.append(RowGroup(SPLIT_GROUP_TITLES[split], tuple(rows)))
+    # warnings take the letters after the provenance ones, which keep theirs (none are
+    # shown when one footnote gives the provenance of every cell)
+    keyed, warned = _flag_keys(groups, first=0 if len(context.provenances) == 1
+                               else len(context.provenances))
     table = Table(caption=_caption(options, learned),
                   stub="Method / Task" + (" / demos" if options.layout == "table1" else ""),
                   columns=tuple(Column(_column_path(c, options, learned)) for c in columns),
-                  groups=tuple(groups),
-                  footnotes=_footnotes(context, options),
+                  groups=keyed,
+                  footnotes=_footnotes(context, options, warned),
                   label="tab:" + options.layout)
     if len(context.provenances) == 1:  # one footnote says it for every cell
         table = _without_markers(table)
     return emphasise(table, second=options.layout == "table1")
+
+
+def _letter(index: int) -> str:
+    """a, b, ..., z, aa, ab, ...: footnote keys past 26 stay letters."""
+    text = ""
+    index += 1
+    while index:
+        index, rest = divmod(index - 1, 26)
+        text = chr(ord("a") + rest) + text
+    return text
+
+
+def _flag_keys(groups: list[RowGroup], first: int
+               ) -> tuple[tuple[RowGroup, ...], dict[str, str]]:
+    """Give each distinct warning a letter from the `first`th on, in the order the cells
+    are read; the groups with their flags keyed, and warning text -> letter."""
+    keys: dict[str, str] = {}
+    for group in groups:
+        for row in group.rows:
+            for cell in row.cells:
+                for flag in cell.flags:
+                    keys.setdefault(flag.text, _letter(first + len(keys)))
+
+    def keyed(cell: Cell) -> Cell:
+        if not cell.flags:
+            return cell
+        return replace(cell, flags=tuple(Flag(keys[f.text], f.text) for f in cell.flags))
+
+    return tuple(replace(g, rows=tuple(replace(r, cells=tuple(keyed(c) for c in r.cells))
+                                       for r in g.rows)) for g in groups), keys
 
 
 def _without_markers(table: Table) -> Table:
@@ -345,13 +423,15 @@ def _without_markers(table: Table) -> Table:
     return replace(table, groups=groups)
 
 
-def _footnotes(context: _Context, options: TableOptions) -> tuple[str, ...]:
+def _footnotes(context: _Context, options: TableOptions, warned: dict[str, str]
+               ) -> tuple[str, ...]:
     notes = [f"{MISSING_TEXT}: no run found (missing, not zero); {NOT_APPLICABLE_TEXT}: the "
              "method does not apply."]
     if len(context.provenances) == 1:
         notes.append(f"All measured cells: {next(iter(context.provenances))}.")
     else:
         notes += [f"{marker}: {text}." for text, marker in context.provenances.items()]
+    notes += [f"{key}: {text}; not ranked." for text, key in warned.items()]
     if options.compare is not None:
         a, b = options.compare
         paired = CAPTIONS["bootstrap"].replace("over episodes", "over episode pairs")

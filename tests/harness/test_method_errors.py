@@ -37,6 +37,15 @@ def test_method_errors_are_recorded_and_the_run_goes_on(tmp_path, shared_cache, 
         assert f"{record['error_type']}: {record['error_message']}" in text
     stats = json.loads((out / "summary.json").read_text())["splits"]["si"]
     assert (stats["steps"], stats["success_rate"], stats["method_error_episodes"]) == (4, 0.0, 2)
+    # the table over this run marks the cell with its counts and does not rank it, though
+    # its 0.0 is the only ranked number of the column (it used to print bold)
+    table = subprocess.run([sys.executable, "-m", "harness.cli", "table", str(out)],
+                           capture_output=True, text=True, env=plugin_env)
+    assert table.returncode == 0, table.stderr
+    row = next(line for line in table.stdout.splitlines() if line.startswith("| misbehaving"))
+    assert row.split(" | ")[2] == "0.0<sup>a</sup>" and "**0.0**" not in table.stdout
+    assert ("- a: 2 of 2 episodes ended in a method error (scored as failed steps); "
+            "not ranked.") in table.stdout
 
 
 @pytest.mark.skipif(sys.version_info < (3, 11), reason="the traceback note needs 3.11")

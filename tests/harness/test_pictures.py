@@ -140,14 +140,16 @@ def test_a_policy_with_the_hook_gets_heatmap_overlays(tmp_path, shared_cache, pl
         assert image.height == LEGEND_HEIGHT + 3 * (224 + CAPTION_HEIGHT) + 2 * GAP
 
 
-def _summary(root: Path, method: str, task: str, rates: dict[str, float | None]) -> None:
+def _summary(root: Path, method: str, task: str, rates: dict[str, float | None],
+             extra: dict | None = None, diverged: int = 0) -> None:
     run = root / f"{method}-{task}"
     run.mkdir(parents=True)
     splits = {split: {"success_rate": rate, "steps": 0 if rate is None else 10, "episodes": 2,
-                      "scored_episodes": 2} for split, rate in rates.items()}
+                      "scored_episodes": 2, "diverged_episodes": diverged}
+              for split, rate in rates.items()}
     (run / "summary.json").write_text(json.dumps({
         "method": method, "task": task, "splits": splits, "episode_seeds": [0, 1],
-        "sim_preset": "tiny", "training": None}))
+        "sim_preset": "tiny", "training": None, **(extra or {})}))
 
 
 def _bars(figure) -> int:
@@ -169,6 +171,22 @@ def test_chart_has_a_bar_per_run_and_task_and_skips_missing_cells(tmp_path):
     out = tmp_path / "chart.png"
     assert main(["chart", str(tmp_path), "--ci", "wilson", "--out", str(out)]) == 0
     assert out.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_chart_marks_what_the_table_marks(tmp_path):
+    """A split with a diverged episode has a hatched bar; an untrained run says so."""
+    _summary(tmp_path, "deng", "half", {"si": 0.5}, diverged=1,
+             extra={"checkpoint": "ckpt", "training": {"demos_per_task": 100}})
+    _summary(tmp_path, "bifold", "half", {"si": 0.9}, extra={"untrained": True})
+    _summary(tmp_path, "oracle", "half", {"si": 1.0})
+    figure = bar_chart(chart_cells([tmp_path], "success_rate", "wilson"), "success_rate",
+                       "wilson")
+    hatches = {p.get_height(): p.get_hatch() for ax in figure.axes for p in ax.patches}
+    assert hatches == pytest.approx({50.0: "//", 90.0: None, 100.0: None})
+    assert [t.get_text() for t in figure.legends[0].texts] == [
+        "oracle", "bifold (untrained)", "deng (100 demos)"]
+    assert any("Hatched: episodes of the split ended in a method error or diverged"
+               in t.get_text().replace("\n", " ") for t in figure.texts)
 
 
 def test_chart_of_the_committed_runs_has_every_bar():

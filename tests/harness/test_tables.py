@@ -19,6 +19,7 @@ import pytest
 from harness.cli import main
 from harness.intervals import Outcome, bootstrap_interval, paired_difference, wilson_interval
 from harness.metrics import summarise_split
+from harness.records import append_record
 from harness.table_render import Cell, Column, Row, RowGroup, Table, emphasise, render_latex
 
 REPO = Path(__file__).resolve().parents[2]
@@ -33,31 +34,41 @@ Episode = list[tuple[bool, bool]]
 
 def _run(root: Path, method: str, task: str, splits: dict[str, list[Episode]],
          demos: int | None = None, seed: int = 0, preset: str = "default",
-         sim_config: dict | None = None) -> Path:
-    """A run directory with records.jsonl and the summary.json harness.evaluation writes."""
-    out = root / f"{method}-{task}-{preset}-{demos}-{seed}"
+         sim_config: dict | None = None, statuses: dict[str, list[str]] | None = None,
+         extra: dict | None = None, name: str | None = None) -> Path:
+    """A run directory with records.jsonl and the summary.json harness.evaluation writes.
+
+    `statuses`: per split, each episode's record status ("ok" where not given:
+    "method_error", "diverged"; harness.evaluation.score_episode), counted as its
+    `_split_summary` counts them; `extra`: keys that replace the summary's."""
+    out = root / (name or f"{method}-{task}-{preset}-{demos}-{seed}")
     out.mkdir(parents=True)
     records, summary_splits = [], {}
     for split, episodes in splits.items():
         split_records = []
+        status = (statuses or {}).get(split, [])
         for e, steps in enumerate(episodes):
             split_records.append({
-                "split": split, "episode": e, "seed": seed + e, "status": "ok", "run": "x",
+                "split": split, "episode": e, "seed": seed + e,
+                "status": status[e] if e < len(status) else "ok", "run": "x",
                 "steps": [{"index": i, "method_acts": acts, "success": ok, "error_m": 0.0,
                            "mask_iou": 1.0} for i, (acts, ok) in enumerate(steps)]})
         records += split_records
-        summary_splits[split] = {**summarise_split(split_records), "method_error_episodes": 0,
-                                 "refused_steps": 0}
+        summary_splits[split] = {
+            **summarise_split(split_records),
+            "method_error_episodes": sum(r["status"] == "method_error" for r in split_records),
+            "refused_steps": 0}
     n = max(len(v) for v in splits.values())
     training = None if demos is None else {"demos_per_task": demos, "tasks": [task]}
     summary = {"method": method, "task": task, "seed": seed,
                "episode_seeds": list(range(seed, seed + n)), "sim_preset": preset,
                "checkpoint": None if demos is None else "ckpt", "training": training,
-               "splits": summary_splits}
+               "splits": summary_splits, **(extra or {})}
     if sim_config is not None:
         summary["sim_config"] = sim_config
     (out / "summary.json").write_text(json.dumps(summary))
-    (out / "records.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
+    for record in records:  # chained, as harness.evaluation appends them
+        append_record(out / "records.jsonl", record)
     return out
 
 
@@ -288,6 +299,129 @@ def test_table4_layout(tmp_path: Path, capsys, monkeypatch) -> None:
     si = {row[0]: row for row in _rows(text)["Seen instructions"]}
     assert si["BiFold"][1].startswith("**90.0**") and si["BiFold"][3] == "?"
     assert "Cross-attention" in si and "<ins>" not in text  # the paper's Table IV: bold only
+
+
+# ---- marks: no number without a model -----------------------------------------------------
+
+UNTRAINED = ("untrained: a learned method evaluated without a checkpoint (a smoke test of a "
+             "randomly initialised model); not ranked.")
+
+
+def _latex_row(latex: str, label: str, group: str) -> list[str]:
+    """The cells of the LaTeX row `label` under the group title `group`."""
+    body = latex.split(rf"\textbf{{{group}}}", 1)[1]
+    line = next(x for x in body.splitlines() if x.startswith(label + " & "))
+    return [c.strip() for c in line.removesuffix(r" \\").split(" & ")[1:]]
+
+
+@pytest.mark.parametrize("flag", [None, True], ids=["summary-without-the-key", "untrained-key"])
+def test_untrained_run_is_marked_and_never_ranked(tmp_path: Path, capsys, flag) -> None:
+    """`harness eval --method bifold` without a checkpoint: a random model's 75.0 is the
+    column's highest number, yet it is marked and the best trained number is bold. Before
+    the marks it printed bold, in a column labelled `any`, as if BiFold were scripted."""
+    _run(tmp_path, "bifold", "corner", {"si": _episodes(3, 4)},
+         extra={} if flag is None else {"untrained": True})
+    _run(tmp_path, "deng", "corner", {"si": _episodes(2, 4)}, demos=100)
+    _run(tmp_path, "not_installed_scripted", "corner", {"si": _episodes(1, 4)})
+    text = _table(capsys, str(tmp_path))
+    header = [c.strip() for c in text.splitlines()[0].strip("|").split("|")]
+    assert header[1:3] == ["Corner 0", "Corner 100"] and "Corner any" not in header
+    si = {row[0]: row[1:] for row in _rows(text)["Seen instructions"]}
+    assert si["BiFold"][:2] == ["75.0<sup>a</sup>", "?"]  # never under 100 demonstrations
+    assert si["Deng et al."][:2] == ["?", "**50.0**"]
+    # a method not installed here, with no checkpoint, is taken as the summary says: scripted
+    assert si["not_installed_scripted"][:2] == ["**25.0**", "<ins>25.0</ins>"]
+    assert f"- a: {UNTRAINED}" in text
+    latex = _table(capsys, str(tmp_path), "--format", "latex")
+    check_latex(latex)
+    bifold = _latex_row(latex, "BiFold", "Seen instructions")
+    assert bifold[0] == r"75.0\textsuperscript{a}" and r"\textbf{75.0}" not in latex
+    assert _latex_row(latex, "not\\_installed\\_scripted", "Seen instructions")[0] == (
+        r"\textbf{25.0}")
+
+
+def test_summary_that_says_trained_is_trusted(tmp_path: Path, capsys) -> None:
+    _run(tmp_path, "bifold", "corner", {"si": _episodes(3, 4)}, extra={"untrained": False})
+    text = _table(capsys, str(tmp_path))
+    assert "Corner any" in text.splitlines()[0] and "untrained" not in text
+    assert {row[0]: row[1] for row in _rows(text)["Seen instructions"]}["BiFold"] == "**75.0**"
+
+
+def test_missing_checkpoint_run_is_marked_not_ranked(tmp_path: Path, capsys) -> None:
+    """`harness eval --method bifold --checkpoint /nonexistent`: every episode a method
+    error, 0.0 in the `unknown` column, where it used to be bold as the only learned run."""
+    _run(tmp_path, "bifold", "corner", {"si": [[(True, False)]] * 20},
+         statuses={"si": ["method_error"] * 20},
+         extra={"checkpoint": "/nonexistent", "training": {
+             "demos_per_task": None, "tasks": None,
+             "note": "no readable /nonexistent/training.json"}})
+    text = _table(capsys, str(tmp_path))
+    assert "Corner unknown" in text.splitlines()[0]
+    si = {row[0]: row[1:] for row in _rows(text)["Seen instructions"]}
+    assert si["BiFold"][0] == "0.0<sup>a</sup>" and "**0.0**" not in text
+    assert ("- a: 20 of 20 episodes ended in a method error (scored as failed steps); "
+            "not ranked.") in text
+
+
+def test_errors_and_divergences_mark_and_unrank_the_best_number(tmp_path: Path,
+                                                                capsys) -> None:
+    """BiFold's 50.0 would be the best number of both columns, but half its `si` episodes
+    ended in a method error and its `usi` episodes diverged: Deng is bold, CLIPort second."""
+    half_lost = [[(True, e >= 5)] for e in range(10)]
+    _run(tmp_path, "bifold", "corner", {"si": half_lost, "usi": half_lost}, demos=100,
+         statuses={"si": ["method_error"] * 5, "usi": ["method_error"] * 4 + ["diverged"]})
+    _run(tmp_path, "deng", "corner", dict.fromkeys(("si", "usi"), _episodes(3, 10)), demos=100)
+    _run(tmp_path, "cliport", "corner", dict.fromkeys(("si", "usi"), _episodes(2, 10)),
+         demos=100, seed=0, preset="tiny")  # a second provenance (CLIPort's row first: a)
+    text = _table(capsys, str(tmp_path))
+    groups = _rows(text)
+    for group, key in (("Seen instructions", "c"), ("Unseen instructions", "d")):
+        rows = {row[0]: row[1] for row in groups[group]}
+        assert rows["BiFold"] == f"50.0<sup>b,{key}</sup>"
+        assert rows["Deng et al."] == "**30.0**<sup>b</sup>"
+        assert rows["CLIPort"] == "<ins>20.0</ins><sup>a</sup>"
+    assert ("- c: 5 of 10 episodes ended in a method error (scored as failed steps); "
+            "not ranked.") in text
+    assert ("- d: 4 of 10 episodes ended in a method error, 1 diverged (scored as failed "
+            "steps); not ranked.") in text
+    latex = _table(capsys, str(tmp_path), "--format", "latex")
+    check_latex(latex)
+    assert _latex_row(latex, "BiFold", "Seen instructions")[0] == r"50.0\textsuperscript{b,c}"
+    assert _latex_row(latex, "Deng et al.", "Seen instructions")[0] == (
+        r"\textbf{30.0}\textsuperscript{b}")
+    assert r"\textbf{50.0}" not in latex and r"\underline{50.0}" not in latex
+    assert "d: 4 of 10 episodes ended in a method error, 1 diverged" in latex
+    rows = list(csv.DictReader(io.StringIO(_table(capsys, str(tmp_path), "--format", "csv"))))
+    bifold = next(r for r in rows if r["row"] == "BiFold" and r["column"] == "Corner 100"
+                  and r["group"] == "Seen instructions")
+    assert bifold["emphasis"] == "" and float(bifold["value"]) == 50.0
+    assert bifold["flags"] == ("c: 5 of 10 episodes ended in a method error (scored as "
+                               "failed steps)")
+    deng = next(r for r in rows if r["row"] == "Deng et al." and r["column"] == "Corner 100"
+                and r["group"] == "Seen instructions")
+    assert deng["emphasis"] == "best" and deng["flags"] == ""
+
+
+def test_compare_over_a_run_with_errors_carries_its_mark(tmp_path: Path, capsys) -> None:
+    _run(tmp_path, "bifold", "corner", {"si": [[(True, e >= 5)] for e in range(10)]},
+         demos=100, statuses={"si": ["method_error"] * 5})
+    _run(tmp_path, "deng", "corner", {"si": _episodes(3, 10)}, demos=100)
+    text = _table(capsys, str(tmp_path), "--compare", "bifold", "deng")
+    si = {row[0]: row[1] for row in _rows(text)["Seen instructions"]}
+    assert re.fullmatch(r"\+20\.0 \[-?\d+\.\d, \d+\.\d\]<sup>a</sup>",
+                        si["bifold - deng (paired)"])
+    assert si["BiFold"] == "50.0<sup>a</sup>" and si["Deng et al."] == "**30.0**"
+
+
+def test_reference_divergences_are_said_and_ranked(tmp_path: Path, capsys) -> None:
+    """An episode whose oracle reference diverged is scored for no method run on the same
+    seeds: the cell says so in its provenance and stays ranked."""
+    _run(tmp_path, "deng", "corner", {"si": _episodes(3, 4)}, demos=100,
+         statuses={"si": ["ok", "ok", "ok", "reference_diverged"]})
+    text = _table(capsys, str(tmp_path))
+    assert "4 episodes per split (3 scored: the oracle reference of 1 diverged)" in text
+    assert {row[0]: row[1] for row in _rows(text)["Seen instructions"]}["Deng et al."] == (
+        "**100.0**")
 
 
 @pytest.mark.parametrize(("argv", "message"), [
