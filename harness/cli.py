@@ -131,7 +131,12 @@ def build_parser() -> argparse.ArgumentParser:
     ev = sub.add_parser("eval", help="evaluate a method on a task's splits")
     _common(ev)
     _eval_args(ev)
-    ev.add_argument("--checkpoint", default=None, help="trained policy directory")
+    ev.add_argument("--checkpoint", default=None, help="trained policy directory (a learned "
+                    "method needs one)")
+    ev.add_argument("--allow-untrained", action="store_true",
+                    help="evaluate a learned method without --checkpoint, on its untrained "
+                         "weights (smoke tests; the summary says untrained and tables never "
+                         "rank it)")
     _executor_options(ev)
 
     render = sub.add_parser("render", help="a picture of one episode: a PNG strip or a GIF "
@@ -231,7 +236,8 @@ def _eval_config(args: argparse.Namespace, task: str, out: Path, checkpoint: str
                       sim_preset=args.preset, checkpoint=checkpoint, workers=_workers(args),
                       method_config=method_config, fail_fast=args.fail_fast,
                       cache_dir=args.cache, progress=not args.no_progress,
-                      executor=args.executor, ray_address=args.ray_address)
+                      executor=args.executor, ray_address=args.ray_address,
+                      allow_untrained=getattr(args, "allow_untrained", False))
 
 
 def _task_outs(args: argparse.Namespace) -> list[tuple[str, Path]]:
@@ -252,7 +258,7 @@ def cmd_eval(args: argparse.Namespace, checkpoint: str | None,
     A checkpoint carries its own config; without one the method is built from
     `method_config` (default: --method-preset and --method-config resolved).
     """
-    from harness.evaluation import evaluate
+    from harness.evaluation import check_config, evaluate
     from harness.tables import summary_row, validate_rate
 
     validate_rate(args.rate)
@@ -262,12 +268,16 @@ def cmd_eval(args: argparse.Namespace, checkpoint: str | None,
                              f"build or train; the checkpoint {checkpoint} carries its own "
                              "config (training.json), so drop them")
         method_config = {} if checkpoint is not None else _method_config(args)
+    configs = [_eval_config(args, task, out, checkpoint, method_config)
+               for task, out in _task_outs(args)]
+    check_config(configs[0])  # the tasks' runs differ in task only: refused alike, at once
     summaries = []
-    for task, out in _task_outs(args):
-        summary = evaluate(_eval_config(args, task, out, checkpoint, method_config))
+    for config in configs:
+        out = config.out
+        summary = evaluate(config, checked=True)
         for split, stats in summary["splits"].items():
             if stats["diverged_episodes"] or stats["reference_diverged_episodes"]:
-                print(f"warning: {task} {split}: {stats['diverged_episodes']} episodes "
+                print(f"warning: {config.task} {split}: {stats['diverged_episodes']} episodes "
                       f"diverged (their lost steps count as failures), "
                       f"{stats['reference_diverged_episodes']} oracle references diverged "
                       f"(those episodes are not scored); see {out / 'records.jsonl'}",
@@ -326,11 +336,20 @@ def cmd_train(args: argparse.Namespace) -> Path:
     # sitting (a resume, a reuse of the finished checkpoint) adds its own (harness/timings.py)
     record_training_sitting(out, time.monotonic() - started, args.device)
     write_json_atomic(out / "training.json", {
-        "method": args.method, "seed": args.seed, "method_preset": args.method_preset,
+        "method": args.method, "seed": args.seed,
+        "method_preset": _preset_used(args),
         "config": config, "device": args.device, "dataset": str(dataset),
         "dataset_parameters": data.parameters})
     print(f"checkpoint: {args.out}")
     return args.out
+
+
+def _preset_used(args: argparse.Namespace) -> str | None:
+    """The preset the config was resolved from: --method-preset, or the method's default
+    (None only for a method without presets); provenance names what was used."""
+    from harness.methods.registry import get_method
+
+    return args.method_preset or get_method(args.method).default_preset
 
 
 def cmd_render(args: argparse.Namespace) -> Path:
@@ -375,6 +394,7 @@ def cmd_run(args: argparse.Namespace) -> list[tuple[dict, Path]]:
 
     method = get_method(args.method)
     _method_config(args)  # a bad preset or key is refused before any work
+    _check_run_args(args)
     out = writable_directory(_default_out(args), "--out")
     with exclusive_lock(out / LOCK, str(out)):  # the checkpoint is written there too
         demo_args = argparse.Namespace(**{**vars(args), "episodes": args.demos, "out": None})
@@ -387,6 +407,24 @@ def cmd_run(args: argparse.Namespace) -> list[tuple[dict, Path]]:
         return cmd_eval(args, checkpoint, method_config={})
 
 
+def _check_run_args(args: argparse.Namespace) -> None:
+    """`harness run`'s counts, splits, seed and rate, refused in one line before its --out
+    or any demonstration is made (each would otherwise fail later, under another name)."""
+    from harness.counts import require_at_most, require_positive, require_seed
+    from harness.demos import MAX_DEMOS
+    from harness.evaluation import MAX_EPISODES, validate_splits
+    from harness.tables import validate_rate
+
+    require_positive(demos=args.demos, episodes=args.episodes)
+    require_at_most(MAX_DEMOS, demos=args.demos)
+    require_at_most(MAX_EPISODES, episodes=args.episodes)
+    require_seed(args.seed)
+    validate_splits(args.split)
+    validate_rate(args.rate)
+    if args.workers is not None:
+        require_positive(workers=args.workers)
+
+
 def _stdout_closed() -> int:
     """`harness list | head`: the reader left; end quietly, as other Unix tools do."""
     devnull = os.open(os.devnull, os.O_WRONLY)
@@ -394,14 +432,101 @@ def _stdout_closed() -> int:
     return 1
 
 
+def _records_in(out: Path) -> int:
+    """The finished episodes of a result directory: its complete record lines."""
+    from harness.evaluation import RECORDS
+
+    try:
+        return (out / RECORDS).read_bytes().count(b"\n")
+    except OSError:  # none yet
+        return 0
+
+
+def _episodes_kept(args: argparse.Namespace) -> str:
+    """The records of every result directory of the command (one per task with `all`)."""
+    outs = [out for _, out in _task_outs(args)]
+    count = sum(_records_in(out) for out in outs)
+    episodes = "episode" if count == 1 else "episodes"
+    return (f"{count} {episodes} recorded in {_default_out(args)}; rerun the same command "
+            "to resume")
+
+
+def _dataset_missing(args: argparse.Namespace, episodes: int, out: Path | None) -> bool:
+    """Whether the demonstrations a command makes first are still unfinished (where
+    harness.demos.generate_demos puts them)."""
+    from harness.data import dataset_path_for
+    from harness.demos import DemoConfig
+
+    parameters = DemoConfig(task=args.task, episodes=episodes, seed=args.seed,
+                            sim_preset=args.preset, cache_dir=args.cache).parameters()
+    return not (out or dataset_path_for(args.cache / "datasets", parameters)).exists()
+
+
+_DATASET_LOST = ("nothing of the unfinished dataset is kept; rerun the same command to make "
+                 "it again")
+
+
+def _training_kept(checkpoint: Path) -> str:
+    """What the shared trainer keeps: a checkpoint after every epoch, resumed by a rerun
+    (baselines/common/trainer.py)."""
+    state = checkpoint / "checkpoints" / "last" / "state.json"
+    try:
+        epoch = json.loads(state.read_text(encoding="utf-8"))["epoch"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return "no training epoch had finished; rerun the same command to start again"
+    return (f"training is saved after epoch {epoch} in {checkpoint}; rerun the same command "
+            "to resume")
+
+
+def _kept_after_interrupt(args: argparse.Namespace) -> str | None:
+    """What an interrupted command keeps, for its one line; None: nothing to say."""
+    from harness.methods.registry import get_method
+
+    if args.command == "eval":
+        return _episodes_kept(args)
+    if args.command == "demos":
+        return _DATASET_LOST if _dataset_missing(args, args.episodes, args.out) else None
+    if args.command == "train":
+        if args.dataset is None and _dataset_missing(args, args.episodes, None):
+            return _DATASET_LOST
+        return _training_kept(Path(args.out))
+    if args.command == "run":  # demonstrations, then training (learners), then episodes
+        checkpoint = _default_out(args) / "checkpoint"
+        if any(_records_in(out) for _, out in _task_outs(args)):
+            return _episodes_kept(args)
+        if _dataset_missing(args, args.demos, None):
+            return _DATASET_LOST
+        if (get_method(args.method).needs_training
+                and not (checkpoint / "training.json").exists()):  # written when it ends
+            return _training_kept(checkpoint)
+        return _episodes_kept(args)
+    return None
+
+
+def _interrupted_line(args: argparse.Namespace) -> str:
+    """The one line of a command ended by Ctrl-C or SIGTERM: what is kept, how to go on."""
+    try:
+        kept = _kept_after_interrupt(args)
+    except Exception:  # the line itself must not fail: then say only what is sure
+        kept = None
+    return "harness: interrupted" + (f"; {kept}" if kept else "")
+
+
 def main(argv: list[str] | None = None) -> int:
-    from harness.data import DatasetError
-    from harness.progress import progress_hidden
+    from harness.interrupts import (
+        close_progress_bars,
+        exit_status,
+        signals_raise,
+        stop_children,
+    )
 
     args = build_parser().parse_args(argv)
     evaluated: list[tuple[dict, Path]] = []
     try:
-        with progress_hidden(getattr(args, "no_progress", False)):
+        from harness.data import DatasetError
+        from harness.progress import progress_hidden
+
+        with signals_raise(), progress_hidden(getattr(args, "no_progress", False)):
             if args.command == "list":
                 cmd_list()
             elif args.command == "demos":
@@ -424,6 +549,11 @@ def main(argv: list[str] | None = None) -> int:
                 from harness.compat.softgym.cli import run as run_softgym
                 run_softgym(args)
         sys.stdout.flush()
+    except KeyboardInterrupt as interrupt:  # Ctrl-C or SIGTERM (harness/interrupts.py)
+        stop_children()
+        close_progress_bars()
+        print(_interrupted_line(args), file=sys.stderr)
+        return exit_status(interrupt)
     except BrokenPipeError:
         return _stdout_closed()
     except (ValueError, DatasetError) as err:

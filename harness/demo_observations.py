@@ -8,9 +8,10 @@ will be given (DESIGN.md, "Learned methods"):
     frame      step k's frame before its action
     context    the keyframes of steps 0..k-1 (frame before, instruction), oracle steps
                included, the last `context_frames` of them, oldest first
-    subgoals   the depth after each step of the episode (step k+1's frame, then the final
-               frame): what evaluation's oracle reference gives (`harness.references`),
-               since a training demonstration is the oracle's own rollout
+    subgoals   for a method that declares them (`Method.subgoal_frames`), the depth
+               after each step of the episode (step k+1's frame, then the final frame):
+               what evaluation's oracle reference gives (`harness.references`), since a
+               training demonstration is the oracle's own rollout; otherwise none
     privileged None (a learner never sees simulator truth)
 
 This module imports no simulator: a learner's dataset may use it.
@@ -57,9 +58,11 @@ class _Plan:
     seed: int
 
 
-def demo_observation(episode: DemoEpisode, step: int, context_frames: int) -> Observation:
+def demo_observation(episode: DemoEpisode, step: int, context_frames: int,
+                     subgoal_frames: bool = False) -> Observation:
     """The observation evaluation gives at step `step` of `episode`, with the previous
-    `context_frames` keyframes (a method's `Method.context_frames`; 0 for none)."""
+    `context_frames` keyframes (a method's `Method.context_frames`; 0 for none) and, with
+    `subgoal_frames` (`Method.subgoal_frames`), the episode's subgoal frames."""
     if not 0 <= step < episode.num_steps:
         raise IndexError(f"step {step} out of range for an episode of {episode.num_steps} "
                          f"steps (valid: 0..{episode.num_steps - 1})")
@@ -67,7 +70,7 @@ def demo_observation(episode: DemoEpisode, step: int, context_frames: int) -> Ob
         raise ValueError(f"context_frames must be >= 0, got {context_frames}")
     now = episode.steps[step]
     history = [Keyframe(s.rgb, s.depth, s.mask, s.instruction) for s in episode.steps[:step]]
-    subgoals = tuple(episode.depth_after())
+    subgoals = tuple(episode.depth_after()) if subgoal_frames else ()
     # observation_at reads only these attributes of a frame, a step plan and a plan
     return observation_at(
         cast(Any, _Frame(now.rgb, now.depth, now.mask)), Camera(**episode.camera),

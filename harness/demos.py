@@ -26,7 +26,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from harness.camera import Camera
-from harness.counts import require_positive
+from harness.counts import require_at_most, require_positive, require_seed
 from harness.data import (
     DatasetWriter,
     DemoDataset,
@@ -39,6 +39,7 @@ from harness.episodes import RolloutResult, RolloutSpec
 from harness.executors import Executor, get_executor
 from harness.locks import exclusive_lock
 from harness.paths import writable_directory
+from harness.revisions import generator_revision_fields
 from harness.sim.config import get_preset
 from tasks import expand_tasks, get_task
 from tasks.plan import EpisodePlan
@@ -47,6 +48,7 @@ from tasks.plan import EpisodePlan
 # 3: every step of every demonstration (training flag, both arms, final frame; dataset
 #    format_version 3), episodes without a training step stored too
 DEMO_FORMAT = 3
+MAX_DEMOS = 10_000  # per task: 100 times Deng's 100, and a bound on the plans made up front
 
 
 @dataclass(frozen=True)
@@ -66,13 +68,17 @@ class DemoConfig:
 
     def __post_init__(self) -> None:
         require_positive(episodes=self.episodes, workers=self.workers)
+        require_at_most(MAX_DEMOS, episodes=self.episodes)
+        require_seed(self.seed)
 
     def parameters(self) -> dict:
+        """The dataset's cache key: every input, and the revisions of the code that turns
+        them into bytes (the simulator's inside `sim_config`; harness/revisions.py)."""
         return {"demo_format": DEMO_FORMAT, "task": self.task,
                 "tasks": list(expand_tasks(self.task)), "split": "train",
                 "episodes": self.episodes, "seed": self.seed, "sim_preset": self.sim_preset,
                 "sim_config": get_preset(self.sim_preset).key(),
-                "camera": self.camera.to_dict()}
+                "camera": self.camera.to_dict(), **generator_revision_fields()}
 
 
 #: the arm the oracle acts with: `OraclePolicy` returns `Action.single` (the right arm);

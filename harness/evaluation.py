@@ -21,11 +21,12 @@ from tqdm import tqdm
 import harness
 from harness.atomic_files import atomic_write
 from harness.camera import Camera
-from harness.counts import require_positive
+from harness.counts import require_at_most, require_positive, require_seed
 from harness.episodes import RolloutResult, RolloutSpec
 from harness.executors import Executor, get_executor
 from harness.jsonvalues import parameters_digest
 from harness.locks import exclusive_lock
+from harness.methods.base import Method, declared_subgoals
 from harness.methods.registry import get_method
 from harness.metrics import SUCCESS_THRESHOLD_M, mask_iou, mean_vertex_distance, summarise_split
 from harness.paths import writable_directory
@@ -44,6 +45,7 @@ from harness.references import (
     reference_spec,
     save_reference,
 )
+from harness.revisions import generator_revision_fields
 from harness.sim.config import get_preset
 from harness.timings import append_timing, summarise_timings
 from tasks.plan import EpisodePlan
@@ -55,6 +57,12 @@ SUMMARY = "summary.json"
 RUN_CONFIG = "run.json"
 RECORD_FORMAT = 2  # 2: every step scored with its mask IoU; the three rates
 DEFAULT_EPISODES = PAPER_EPISODES_PER_SPLIT
+# Episodes per split: 200 times the paper's 50, and a bound on what is planned before the
+# first episode runs (a mistyped 100000000 took 8 GB in plans)
+MAX_EPISODES = 10_000
+# how many episodes' references are held at once: their subgoal frames are ~0.2 MB a step,
+# so memory stays flat however many episodes a run has
+EPISODE_CHUNK = 64
 LOCK = ".lock"
 ERRORS = "errors"  # tracebacks of method errors, one file per episode
 
@@ -83,9 +91,14 @@ class EvalConfig:
     # where episodes run (harness/executors); not part of identity(): same bits anywhere
     executor: str = "local"
     ray_address: str | None = None
+    # evaluate a learned method with no checkpoint, its untrained weights (smoke tests
+    # only): refused otherwise, and the summary says "untrained"
+    allow_untrained: bool = False
 
     def __post_init__(self) -> None:
         require_positive(episodes=self.episodes, workers=self.workers)
+        require_at_most(MAX_EPISODES, episodes=self.episodes)
+        require_seed(self.seed)
 
     def run_id(self) -> str:
         """Digest of `identity()`, stamped on every record this run appends."""
@@ -105,14 +118,23 @@ class EvalConfig:
             "sim_config": get_preset(self.sim_preset).key(),
             "camera": self.camera.to_dict(), "checkpoint": self.checkpoint,
             "method_config": self.method_config, "threshold_m": self.threshold_m,
+            **generator_revision_fields(),  # plans and oracle (the simulator's: sim_config)
         }
 
 
 def validate_splits(splits: Iterable[str]) -> tuple[str, ...]:
+    """The splits, each once; a one-line ValueError for none, an unknown one or a repeat
+    (`--split si,si` used to run every episode twice)."""
     chosen = tuple(splits)
+    valid = ", ".join(EVAL_SPLITS)
+    if not chosen:
+        raise ValueError(f"--split names no split; valid splits: {valid}")
     for split in chosen:
         if split not in EVAL_SPLITS:
-            raise ValueError(f"unknown split {split!r}; valid splits: {', '.join(EVAL_SPLITS)}")
+            raise ValueError(f"unknown split {split!r}; valid splits: {valid}")
+        if chosen.count(split) > 1:
+            raise ValueError(f"--split names {split!r} twice ({','.join(chosen)}); give each "
+                             f"split once (valid splits: {valid})")
     return chosen
 
 
@@ -136,11 +158,14 @@ def episode_plans(config: EvalConfig) -> list[EpisodePlan]:
 
 
 def _spec(config: EvalConfig, plan: EpisodePlan, subgoals=()) -> RolloutSpec:
+    """The episode's spec; `subgoals` (the reference's frames) reach only a method that
+    declares them (`Method.subgoal_frames`): on `ut` they show the held-out fold."""
+    method = get_method(config.method)
     return RolloutSpec(plan=plan, method=config.method, checkpoint=config.checkpoint,
                        method_config=config.method_config, sim_preset=config.sim_preset,
                        camera=config.camera, state_cache=str(config.cache_dir / "states"),
-                       subgoals=tuple(subgoals),
-                       context_frames=get_method(config.method).context_frames)
+                       subgoals=declared_subgoals(method, subgoals),
+                       context_frames=method.context_frames)
 
 
 def score_episode(plan: EpisodePlan, episode: int, result: RolloutResult,
@@ -236,20 +261,52 @@ def _save_traceback(config: EvalConfig, plan: EpisodePlan, episode: int,
         handle.write(text.encode("utf-8"))
 
 
-def _check_method_config(config: EvalConfig) -> None:
-    """Build the policy once here, so a bad --method-config is one line before any work
-    (inside the episodes the same exception would be recorded as a method error)."""
+def takes_checkpoint(method: Method) -> bool:
+    """A method loads a checkpoint when it trains or overrides `Method.load`; a scripted
+    one's load only rebuilds its config, so a --checkpoint would be recorded, not used."""
+    return method.needs_training or type(method).load is not Method.load
+
+
+def untrained(config: EvalConfig) -> bool:
+    """A learned method evaluated without a checkpoint: its randomly initialised weights."""
+    return config.checkpoint is None and get_method(config.method).needs_training
+
+
+def _check_method(config: EvalConfig) -> None:
+    """Before any work, one line for a method this run cannot make as asked: a learned
+    method with no checkpoint (unless `allow_untrained`), a checkpoint that is missing, does
+    not load or is given to a method that loads none, a bad --method-config (inside the
+    episodes the same exception would be recorded as a method error in every episode)."""
+    method = get_method(config.method)
+    name = config.method
     if config.checkpoint is None:
-        method = get_method(config.method)
-        if config.fail_fast:
-            method.build(dict(config.method_config), seed=config.seed)
-            return
-        try:
-            method.build(dict(config.method_config), seed=config.seed)
-        except Exception as err:
-            raise ValueError(f"method {config.method!r} refused its config "
-                             f"{json.dumps(config.method_config)}: {type(err).__name__}: "
-                             f"{' '.join(str(err).split())}") from err
+        if untrained(config) and not config.allow_untrained:
+            raise ValueError(
+                f"method {name!r} needs training and no --checkpoint was given: train it "
+                f"first (`harness train --method {name} --task all --out DIR`, then "
+                f"--checkpoint DIR; or `harness run`), or pass --allow-untrained for a smoke "
+                "test of its untrained weights")
+        make, what = (lambda: method.build(dict(config.method_config), seed=config.seed),
+                      f"refused its config {json.dumps(config.method_config)}")
+    else:
+        if not takes_checkpoint(method):
+            raise ValueError(f"method {name!r} is scripted and loads no checkpoint; drop "
+                             f"--checkpoint {config.checkpoint}")
+        path = Path(config.checkpoint)
+        if not path.is_dir():
+            state = "is a file" if path.exists() else "does not exist"
+            raise ValueError(f"--checkpoint {path} {state}; give the directory that "
+                             f"`harness train --method {name}` wrote")
+        make, what = (lambda: method.load(path, seed=config.seed),
+                      f"could not load --checkpoint {path}")
+    if config.fail_fast:
+        make()
+        return
+    try:
+        make()
+    except Exception as err:
+        raise ValueError(f"method {name!r} {what}: {type(err).__name__}: "
+                         f"{' '.join(str(err).split())}") from err
 
 
 def _references(config: EvalConfig, plans: list[EpisodePlan],
@@ -299,6 +356,8 @@ def summarise(config: EvalConfig, records: list[dict]) -> dict:
     skipped = not_applicable_splits(config)
     if skipped:  # only then: the summaries of every other method keep their bytes
         summary["not_applicable_splits"] = skipped
+    if untrained(config):  # likewise: tables mark such a run and never rank it
+        summary["untrained"] = True
     return summary
 
 
@@ -339,15 +398,39 @@ def _pybullet_api_version() -> int:
     return int(pybullet.getAPIVersion())
 
 
-def evaluate(config: EvalConfig) -> dict:
-    """Run (or resume) the evaluation and write `summary.json`; returns the summary."""
+def check_config(config: EvalConfig) -> None:
+    """Every one-line refusal of a bad run, before anything is written: a refused run
+    leaves no --out behind."""
     get_task(config.task)
     get_method(config.method)
     validate_splits(config.splits)
     get_preset(config.sim_preset)
+    _check_method(config)
+    _check_out(config)
+
+
+def _check_out(config: EvalConfig) -> None:
+    """A summary.json without our run.json is another tool's, or one copied alone: it
+    would be overwritten. (Records without run.json get their own refusal, in
+    `_ensure_run_config`: their parameters cannot be proven.)"""
+    if ((config.out / SUMMARY).exists() and not (config.out / RUN_CONFIG).exists()
+            and not (config.out / RECORDS).exists()):
+        raise ValueError(f"{config.out / SUMMARY} has no {RUN_CONFIG} beside it, so it is not "
+                         "a run of this harness and would be overwritten; choose another "
+                         "--out or delete it")
+
+
+def evaluate(config: EvalConfig, checked: bool = False) -> dict:
+    """Run (or resume) the evaluation and write `summary.json`; returns the summary.
+
+    `checked`: `check_config` already passed for a config that differs only in its task
+    and --out (`--task all`), so the checkpoint is not loaded again to check it."""
+    if checked:
+        _check_out(config)
+    else:
+        check_config(config)
     writable_directory(config.out, "--out")
     writable_directory(config.cache_dir, "the cache")
-    _check_method_config(config)
     executor = get_executor(config.executor, config.ray_address)
     with exclusive_lock(config.out / LOCK, str(config.out)):
         _ensure_run_config(config)
@@ -371,13 +454,27 @@ def _run_episodes(config: EvalConfig, plans: list[EpisodePlan], todo: list[Episo
                   records_path: Path, invocation: dict[str, float],
                   executor: Executor) -> None:
     """Run `todo`, appending each episode's record (and its seconds, harness/timings.py);
-    `invocation` receives this call's wall seconds for references and for episodes."""
-    t0 = time.monotonic()
-    references = dict(_references(config, todo, executor))
-    invocation["references_seconds"] = time.monotonic() - t0
-    specs = [_spec(config, p, references[k].depth_after) for k, p in enumerate(todo)]
+    `invocation` receives this call's wall seconds for references and for episodes.
+
+    Episodes go in chunks of EPISODE_CHUNK, each chunk's references first: only one
+    chunk's references (subgoal frames, masks) are held at a time."""
+    invocation["references_seconds"] = invocation["episodes_seconds"] = 0.0
     bar = tqdm(total=len(plans), initial=len(plans) - len(todo), unit="ep",
                desc=f"{config.method} on {config.task}", disable=not config.progress)
+    for start in range(0, len(todo), EPISODE_CHUNK):
+        _run_chunk(config, todo[start:start + EPISODE_CHUNK], records_path, invocation,
+                   executor, bar)
+    bar.close()
+
+
+def _run_chunk(config: EvalConfig, todo: list[EpisodePlan], records_path: Path,
+               invocation: dict[str, float], executor: Executor, bar: tqdm) -> None:
+    """The references of `todo`, then its episodes, each recorded as it finishes."""
+    t0 = time.monotonic()
+    references = dict(_references(config, todo, executor))
+    references_seconds = time.monotonic() - t0
+    invocation["references_seconds"] += references_seconds
+    specs = [_spec(config, p, references[k].depth_after) for k, p in enumerate(todo)]
     run_id = config.run_id()
     served = executor.episodes(specs, config.workers, method=config.method,
                                checkpoint=config.checkpoint, config=config.method_config,
@@ -400,5 +497,4 @@ def _run_episodes(config: EvalConfig, plans: list[EpisodePlan], todo: list[Episo
             append_timing(config.out, plan.split, episode, run_id, result.episode_seconds,
                           result.act_seconds)
         bar.update()
-    bar.close()
-    invocation["episodes_seconds"] = time.monotonic() - t0 - invocation["references_seconds"]
+    invocation["episodes_seconds"] += time.monotonic() - t0 - references_seconds

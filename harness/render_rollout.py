@@ -35,7 +35,7 @@ from harness.episodes import (
     run_episode,
 )
 from harness.evaluation import score_episode
-from harness.methods.base import Method, Policy
+from harness.methods.base import Method, Policy, declared_subgoals
 from harness.methods.registry import get_method
 from harness.metrics import SUCCESS_THRESHOLD_M
 from harness.pictures import Arrow, EpisodePicture, StepPicture, save_picture, validate_format
@@ -202,7 +202,7 @@ def render_episode(request: RenderRequest) -> Rendered:
             and not request.heatmaps:
         result = reference_run  # the oracle's episode is its reference
     else:
-        spec = replace(spec, subgoals=tuple(reference.depth_after))
+        spec = replace(spec, subgoals=declared_subgoals(method, reference.depth_after))
         if request.heatmaps:
             result, raw = run_isolated(rollout_with_heatmaps, spec)
         else:

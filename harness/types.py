@@ -69,7 +69,10 @@ class Observation:
     task: str
     step_index: int
     context: tuple[Keyframe, ...] = ()
-    subgoals: tuple[np.ndarray, ...] = ()  # goal-conditioned methods (Foldsformer)
+    # Only what the method declares (harness.methods.base.Method): the subgoal frames for
+    # `subgoal_frames` (Foldsformer), else (); simulator truth for `privileged` (the
+    # oracle), else None
+    subgoals: tuple[np.ndarray, ...] = ()
     privileged: Privileged | None = field(default=None, repr=False)
     # the episode's seed: a policy shared by many episodes (`Method.batched`) derives any
     # randomness from it and `step_index`, so its actions do not depend on the batching

@@ -17,14 +17,18 @@ bytes and no device at all (`save_model` copies CUDA tensors to the host), and i
 `device` argument decides where the loaded tensors go; optimizer.pt, a pickle that does
 record "cuda:0" per storage, is read with `torch.load(map_location=...)`, which puts
 every storage on the requested device without consulting the recorded one.
+
+Code: optimizer.pt is read with `weights_only=True`, torch's restricted unpickler (tensors,
+numbers and containers: all an optimizer or grad-scaler state holds), so a crafted file is
+refused in one line and none of it runs.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import pickle
 import shutil
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,6 +37,7 @@ from typing import Any
 import torch
 from safetensors.torch import load_model, save_model
 
+from harness.atomic_files import new_file_mode, temporary_directory
 from harness.data.manifest import file_digest
 from harness.jsonvalues import canonical_json, jsonable
 
@@ -58,9 +63,10 @@ FORMAT = "fold-harness-checkpoint"
 FORMAT_VERSION = 1
 
 
-class CheckpointError(RuntimeError):
+class CheckpointError(RuntimeError, ValueError):
     """A checkpoint directory is missing, incomplete, torn or of another format; the message
-    is one line naming the directory and what is wrong."""
+    is one line naming the directory and what is wrong (a ValueError too, which the command
+    line prints as that one line)."""
 
 
 @dataclass(frozen=True)
@@ -100,10 +106,11 @@ def save_checkpoint(directory: str | os.PathLike, config: Mapping[str, Any],
     target.parent.mkdir(parents=True, exist_ok=True)
     config_text = canonical_json(dict(config))
     extra_data = jsonable(dict(extra or {}), "extra")
-    tmp = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.partial-"))
+    tmp = temporary_directory(target.parent, f".{target.name}.partial-")  # umask mode
     try:
         _write_text(tmp / CONFIG_FILE, config_text)
         save_model(model, str(tmp / MODEL_FILE))
+        os.chmod(tmp / MODEL_FILE, new_file_mode(tmp))  # safetensors writes 0600
         torch.save({"optimizer": None if optimizer is None else optimizer.state_dict(),
                     "scaler": None if scaler is None else scaler.state_dict()},
                    tmp / OPTIMIZER_FILE)
@@ -115,7 +122,7 @@ def save_checkpoint(directory: str | os.PathLike, config: Mapping[str, Any],
             _fsync(tmp / name)
         old = None
         if target.exists():
-            old = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.old-"))
+            old = temporary_directory(target.parent, f".{target.name}.old-")
             os.replace(target, old / target.name)
         os.replace(tmp, target)
         if old is not None:
@@ -174,8 +181,14 @@ def load_checkpoint(directory: str | os.PathLike, model: torch.nn.Module,
         raise CheckpointError(f"checkpoint {info.path} does not fit "
                               f"{type(model).__name__}: {first[:300]}") from e
     if optimizer is not None or scaler is not None:
-        states = torch.load(info.path / OPTIMIZER_FILE, map_location=map_location,
-                            weights_only=True)
+        try:  # weights_only: torch's restricted unpickler (tensors, numbers, containers)
+            states = torch.load(info.path / OPTIMIZER_FILE, map_location=map_location,
+                                weights_only=True)
+        except pickle.UnpicklingError as e:
+            lines = [line.strip() for line in str(e).splitlines() if line.strip()]
+            why = next((line for line in lines if "GLOBAL" in line), lines[0] if lines else "")
+            raise CheckpointError(f"checkpoint {info.path}: refused to load {OPTIMIZER_FILE}, "
+                                  f"which holds more than optimizer state: {why[:200]}") from None
         for name, obj in (("optimizer", optimizer), ("scaler", scaler)):
             if obj is None:
                 continue

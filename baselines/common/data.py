@@ -133,7 +133,8 @@ class DemoTorchDataset(Dataset):
     def observation(self, index: int) -> Observation:
         """The observation evaluation gives at sample `index`'s step."""
         d, e, s = self.samples[index]
-        return demo_observation(self.episode(d, e), s, self.context_frames)
+        return demo_observation(self.episode(d, e), s, self.context_frames,
+                                subgoal_frames=self.with_subgoals)
 
     def transform(self, index: int) -> Transform | None:
         """The augmentation of sample `index` this epoch (None without augmentation, or

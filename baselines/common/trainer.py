@@ -36,6 +36,7 @@ import csv
 import math
 import os
 import random
+import signal
 import sys
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import asdict, dataclass, field
@@ -72,8 +73,9 @@ LATER_DEFAULTS = {"lr_schedule": "constant", "place_conditioning": "none", "plac
 LossFn = Callable[[torch.nn.Module, Any], torch.Tensor]
 
 
-class TrainingError(RuntimeError):
-    """Training cannot start or continue (bad resume, non-finite loss); one line."""
+class TrainingError(RuntimeError, ValueError):
+    """Training cannot start or continue (bad resume, non-finite loss); one line (a
+    ValueError too, which the command line prints as that one line)."""
 
 
 @dataclass(frozen=True)
@@ -144,7 +146,14 @@ def _epoch_seed(seed: int, epoch: int) -> int:
 
 def _worker_init(worker_id: int) -> None:
     """Seed numpy and random in a DataLoader worker from the seed torch gave it (torch's
-    documented recipe), so augmentation inside workers is reproducible."""
+    documented recipe), so augmentation inside workers is reproducible.
+
+    A worker also ignores Ctrl-C and SIGTERM sent to the whole process group: the training
+    process handles them (harness/interrupts.py) and ends its workers, which also end when
+    it dies; a worker killed by the signal first made torch raise a RuntimeError over the
+    interrupt's one line."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     seed = torch.initial_seed() % 2**32
     np.random.seed(seed)
     random.seed(seed)

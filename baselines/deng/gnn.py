@@ -13,12 +13,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import torch
-from safetensors.torch import load_file, save_file
+from safetensors.torch import load_file, save
 from torch import nn
 from torch_geometric.nn import MetaLayer
 from torch_geometric.utils import scatter
 
 from baselines.deng.graph import Graph
+from harness.atomic_files import atomic_write
 
 NODE_INPUT = 3  # centred xyz
 EDGE_INPUT = 4  # dx, dy, dz, |d|
@@ -88,8 +89,9 @@ class EdgeGNN(nn.Module):
 
 def save_encoder(encoder: EdgeGNN, path: str | Path) -> None:
     """Write the encoder's weights (what `graph_encoder="pretrained"` loads)."""
-    save_file({k: v.detach().cpu().contiguous() for k, v in encoder.state_dict().items()},
-              str(path))
+    tensors = {k: v.detach().cpu().contiguous() for k, v in encoder.state_dict().items()}
+    with atomic_write(path) as handle:  # whole or absent, and the umask's mode (save_file: 0600)
+        handle.write(save(tensors))
 
 
 def load_encoder(encoder: EdgeGNN, path: str | Path) -> EdgeGNN:

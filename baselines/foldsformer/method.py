@@ -28,6 +28,7 @@ class FoldsformerMethod(Method):
     needs_training = True
     batched = True
     context_frames: ClassVar[int] = 0  # the subgoals are its context
+    subgoal_frames: ClassVar[bool] = True  # the oracle reference's depth after each step
     not_applicable_splits: ClassVar[dict[str, str]] = NOT_APPLICABLE
     config_class = FoldsformerConfig
     presets: ClassVar[dict[str, Any]] = PRESETS

@@ -9,8 +9,11 @@ from __future__ import annotations
 import inspect
 import json
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, ClassVar
+
+import numpy as np
 
 from harness.types import Action, Observation
 
@@ -56,6 +59,13 @@ class Policy(ABC):
         return {"policy": type(self).__name__}
 
 
+def declared_subgoals(method: Method | type[Method],
+                      frames: Sequence[np.ndarray]) -> tuple[np.ndarray, ...]:
+    """The subgoal frames `method`'s observations carry: all of `frames` when it declares
+    `subgoal_frames`, none otherwise (README, "What each method sees")."""
+    return tuple(frames) if method.subgoal_frames else ()
+
+
 def check_config_keys(method: str, config: dict[str, Any], valid: tuple[str, ...]) -> None:
     """ValueError naming unknown config keys: a misspelt option must not be ignored."""
     unknown = sorted(set(config) - set(valid))
@@ -71,7 +81,8 @@ class Method(ABC):
 
     - `needs_training`: the run command trains before evaluating;
     - `privileged`: may read simulator truth in `Observation.privileged` (the oracle);
-      its policy then lives in each episode's server process, one per episode;
+      its policy then lives in each episode's server process, one per episode. Every
+      other method's observations hold None there;
     - `batched`: one policy, loaded once in the evaluating process, acts on the
       observations of every running episode at once through `Policy.act_batch`. Such a
       policy keeps no per-episode state: it derives any randomness from
@@ -80,6 +91,11 @@ class Method(ABC):
       with the episode's seed and `reset()` at the episode's start;
     - `context_frames`: how many previous keyframes each observation carries (BiFold's
       H = 3; 0 for a method that never looks back, which also sends less data);
+    - `subgoal_frames`: each observation carries `Observation.subgoals`, the oracle
+      reference's depth after every step of the episode (Foldsformer's goal images). They
+      show the folds to be made, the held-out one on `ut` included, so a method gets them
+      only by declaring them; when False (the default, and what plugins written before it
+      get) `subgoals` is the empty tuple;
     - `not_applicable_splits`: evaluation splits the method cannot be evaluated on, each
       with the reason (Foldsformer, goal-image conditioned, reads no instruction:
       `{"usi": ..., "ut": ...}`). `harness eval` runs no episode of them and marks them
@@ -93,6 +109,7 @@ class Method(ABC):
     privileged: ClassVar[bool] = False
     batched: ClassVar[bool] = False
     context_frames: ClassVar[int] = 3
+    subgoal_frames: ClassVar[bool] = False
     not_applicable_splits: ClassVar[dict[str, str]] = {}  # split -> why
     # typed options (harness.methods.config): a dataclass, named instances of it, and the
     # preset used when none is asked for (None: the dataclass's defaults)

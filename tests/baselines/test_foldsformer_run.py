@@ -121,7 +121,8 @@ def test_training_samples_hold_the_episodes_own_subgoals(run):
 
 def test_the_checkpoint_acts_on_the_cloth_and_reads_the_subgoals(run):
     policy = get_method("foldsformer").load(run.out / "checkpoint")
-    samples = DemoTorchDataset(run.dataset, context_frames=0, val_fraction=0)
+    samples = DemoTorchDataset(run.dataset, context_frames=0, with_subgoals=True,
+                               val_fraction=0)
     obs = samples.observation(len(samples) - 1)
     assert len(obs.subgoals) == 4
     action = policy.act(obs)

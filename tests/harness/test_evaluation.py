@@ -9,6 +9,7 @@ import pytest
 
 from harness.cli import main
 from harness.evaluation import EvalConfig, evaluate
+from harness.records import append_record
 from tasks import list_tasks
 
 SPLITS = ("si", "usi", "ut")
@@ -128,13 +129,15 @@ def test_foreign_or_malformed_records_are_one_line_errors(tmp_path, shared_cache
     shutil.copytree(finished_run, out)
     records = out / "records.jsonl"
     record = json.loads(records.read_text())
-    line = {"list": b"[1, 2, 3]\n",
-            "no_steps": json.dumps({k: v for k, v in record.items() if k != "steps"}).encode()
-            + b"\n",
-            "utf8": b'{"split": "\xff"}\n',
-            "other_run": json.dumps({**record, "run": "0" * 16}).encode() + b"\n",
-            "other_episode": json.dumps({**record, "episode": 7}).encode() + b"\n"}[damage]
-    with open(records, "ab") as handle:
-        handle.write(line)
+    foreign = {"other_run": {"run": "0" * 16}, "other_episode": {"episode": 7}}
+    if damage in foreign:  # a well-chained record, so that the run check is what refuses it
+        append_record(records, {**record, **foreign[damage]})
+    else:
+        line = {"list": b"[1, 2, 3]\n",
+                "no_steps": json.dumps({k: v for k, v in record.items() if k != "steps"})
+                .encode() + b"\n",
+                "utf8": b'{"split": "\xff"}\n'}[damage]
+        with open(records, "ab") as handle:
+            handle.write(line)
     err = _one_line_refusal(_cli_eval(out, shared_cache), capsys)
     assert err.startswith(f"harness: error: {records}") and message in err, err

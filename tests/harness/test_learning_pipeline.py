@@ -64,6 +64,7 @@ def _check_heldout_accuracy(checkpoint, env) -> None:
     done = _heldout_accuracy(checkpoint, env)
     assert done.returncode == 0, done.stderr
     training = json.loads((checkpoint / "training.json").read_text())
+    assert training["method_preset"] == "tiny"  # no --method-preset: the default, named
     dataset = DemoDataset(training["dataset"])
     held = _trainer_split(dataset, training, "val")  # the trainer's validation split
     steps = len(held)
@@ -100,9 +101,10 @@ def _trainer_split(dataset, training: dict, split: str) -> list:
 
 
 def _records(out) -> list[dict]:
-    """The records without their run digest (which hashes the checkpoint's path)."""
+    """The records without their run digest (which hashes the checkpoint's path) and so
+    without their own digest, which covers it."""
     records = [json.loads(line) for line in (out / "records.jsonl").read_text().splitlines()]
-    return sorted(({k: v for k, v in r.items() if k != "run"} for r in records),
+    return sorted(({k: v for k, v in r.items() if k not in ("run", "digest")} for r in records),
                   key=lambda r: (r["split"], r["episode"]))
 
 

@@ -71,7 +71,8 @@ def test_builder_matches_evaluation_at_every_step(task, shared_cache, tmp_path):
     assert [o.step_index for o in given] == [s.index for s in plan.steps]
     assert [s.training for s in episode.steps] == [s.method_acts for s in plan.steps]
     for k, obs in enumerate(given):
-        assert_same_observation(demo_observation(episode, k, CONTEXT_FRAMES), obs)
+        assert_same_observation(demo_observation(episode, k, CONTEXT_FRAMES,
+                                                 subgoal_frames=True), obs)
     if task == "corner":  # 4 steps: the last one's window holds steps 1 and 2 only
         assert [c.instruction for c in given[3].context] == [
             s.instruction for s in plan.steps[1:3]]
@@ -87,9 +88,11 @@ def test_builder_refuses_a_bad_step_or_window(shared_cache):
         demo_observation(episode, 0, -1)
     first, last = demo_observation(episode, 0, 3), demo_observation(episode, 1, 0)
     assert first.context == () and last.context == ()
+    assert first.subgoals == ()  # undeclared: a goal image reaches only a method that asks
     assert first.depth.dtype == np.float32 and first.mask.dtype == np.bool_
     assert first.rgb.dtype == np.uint8
-    assert [g.dtype for g in first.subgoals] == [np.float32] * 2
+    with_goals = demo_observation(episode, 0, 0, subgoal_frames=True)
+    assert [g.dtype for g in with_goals.subgoals] == [np.float32] * 2
 
 
 def test_evaluation_and_the_builder_share_one_function():

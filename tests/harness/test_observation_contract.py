@@ -1,6 +1,7 @@
-"""What a method sees (issue #8 contract tests), through a real evaluation (tiny preset):
-no privileged data, at most H keyframes in order with the oracle's steps among them,
-subgoals that line up with the steps, and exact pixel-to-world lifting."""
+"""What a method sees, through a real evaluation (tiny preset): only what it declares
+(`Method.subgoal_frames`, `Method.privileged`; README, "What each method sees"), at most H
+keyframes in order with the oracle's steps among them, subgoals that line up with the steps
+for a method that asks for them, and exact pixel-to-world lifting."""
 
 from __future__ import annotations
 
@@ -28,32 +29,63 @@ class _Recorder(Policy):
 
 @register_method("test_recorder")
 class _RecorderMethod(Method):
+    """A plugin that declares two context frames and nothing else."""
+
     context_frames = 2
 
     def build(self, config, seed) -> Policy:
         return _Recorder()
 
 
+@register_method("test_goal_recorder")
+class _GoalRecorderMethod(_RecorderMethod):
+    """The same plugin, declaring the subgoal frames (as Foldsformer does)."""
+
+    subgoal_frames = True
+
+
+def _record(method: str, splits: tuple[str, ...], out, cache) -> list[Observation]:
+    SEEN.clear()
+    summary = evaluate(EvalConfig(method=method, task="corner", splits=splits, episodes=1,
+                                  sim_preset="tiny", out=out, cache_dir=cache,
+                                  progress=False))
+    assert all(s["method_error_episodes"] == 0 for s in summary["splits"].values())
+    return list(SEEN)
+
+
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory, shared_cache):
-    SEEN.clear()
-    config = EvalConfig(method="test_recorder", task="corner", splits=("si",), episodes=1,
-                        sim_preset="tiny", out=tmp_path_factory.mktemp("contract"),
+    """The undeclared recorder on every test split: (plan of si, observations by split)."""
+    seen = {split: _record("test_recorder", (split,), tmp_path_factory.mktemp(split),
+                           shared_cache) for split in ("si", "usi", "ut")}
+    return get_task("corner").plan("si", 0), seen
+
+
+@pytest.fixture(scope="module")
+def goal_recorded(tmp_path_factory, shared_cache):
+    config = EvalConfig(method="test_goal_recorder", task="corner", splits=("si",),
+                        episodes=1, sim_preset="tiny", out=tmp_path_factory.mktemp("goals"),
                         cache_dir=shared_cache, progress=False)
-    evaluate(config)
+    seen = _record(config.method, config.splits, config.out, shared_cache)
     plan = get_task("corner").plan("si", 0)
     reference = load_reference(reference_path(shared_cache, reference_spec(_spec(config,
                                                                                  plan))))
-    return plan, list(SEEN), reference
+    return plan, seen, reference
 
 
-def test_a_method_never_sees_privileged_data(recorded):
-    _, seen, _ = recorded
-    assert seen and all(obs.privileged is None for obs in seen)
+def test_an_undeclared_plugin_finds_no_subgoals_and_no_privileged_data_on_any_split(
+        recorded):
+    _, seen = recorded
+    for split, observations in seen.items():
+        assert observations, f"{split}: the method never acted"
+        for obs in observations:
+            assert obs.subgoals == (), f"{split} step {obs.step_index}: subgoals reached it"
+            assert obs.privileged is None, f"{split} step {obs.step_index}: simulator truth"
 
 
 def test_context_holds_at_most_h_previous_keyframes_in_order_oracle_steps_included(recorded):
-    plan, seen, _ = recorded
+    plan, by_split = recorded
+    seen = by_split["si"]
     by_step = {obs.step_index: obs for obs in seen}
     oracle_steps = [s.index for s in plan.steps if not s.method_acts]
     assert oracle_steps, "corner si: the oracle performs the held-out corner"
@@ -70,8 +102,9 @@ def test_context_holds_at_most_h_previous_keyframes_in_order_oracle_steps_includ
                for i in range(max(0, obs.step_index - 2), obs.step_index))
 
 
-def test_subgoals_line_up_with_the_steps(recorded):
-    plan, seen, reference = recorded
+def test_a_declared_method_gets_subgoals_that_line_up_with_the_steps(goal_recorded):
+    plan, seen, reference = goal_recorded
+    assert seen and all(obs.privileged is None for obs in seen)
     for obs in seen:
         assert len(obs.subgoals) == len(plan.steps)
         for k, goal in enumerate(obs.subgoals):  # the oracle's depth after step k

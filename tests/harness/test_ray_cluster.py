@@ -156,8 +156,14 @@ def _assert_matches(out: Path, local: Path) -> None:
     """Every episode recorded once, and the local summary and records, byte for byte."""
     assert _records(out) == sorted((s, e) for s in ("si", "ut") for e in range(EPISODES))
     assert (out / "summary.json").read_bytes() == (local / "summary.json").read_bytes()
-    assert sorted((out / "records.jsonl").read_text().splitlines()) == sorted(
-        (local / "records.jsonl").read_text().splitlines())
+    assert _contents(out / "records.jsonl") == _contents(local / "records.jsonl")
+
+
+def _contents(path: Path) -> list[str]:
+    """The records, digests left out: each chains to the line before it, in finishing
+    order (harness/records.py), so only the content is order-free."""
+    return sorted(json.dumps({k: v for k, v in json.loads(line).items() if k != "digest"},
+                             sort_keys=True) for line in path.read_text().splitlines())
 
 
 def _lines(path: Path) -> int:

@@ -51,7 +51,10 @@ def _eval(method: str, out: Path, cache: Path, *extra: str) -> int:
 
 
 def _sorted_lines(path: Path) -> list[str]:
-    return sorted(path.read_text().splitlines())
+    """The records, digests left out: lines come in finishing order and each digest chains
+    to the line before it (harness/records.py), so only the content is order-free."""
+    return sorted(json.dumps({k: v for k, v in json.loads(line).items() if k != "digest"},
+                             sort_keys=True) for line in path.read_text().splitlines())
 
 
 @pytest.mark.parametrize("method", ["random", "batched_centre", "oracle"])

@@ -1,5 +1,7 @@
 """Pick-and-place on the real simulator with a tiny cloth."""
 
+import inspect
+
 import numpy as np
 import pytest
 
@@ -18,8 +20,16 @@ def sim(settled):
     s.close()
 
 
-def test_implements_protocol(sim):
-    assert isinstance(sim, ClothSim)
+def test_backend_has_every_protocol_method_with_its_signature():
+    """The backend offers each of ClothSim's methods with the same parameters, defaults
+    and (resolved) annotations, so code written against the protocol runs on it.
+    (`isinstance` on a runtime-checkable protocol checks only that the names exist.)"""
+    methods = [n for n, v in vars(ClothSim).items() if callable(v) and not n.startswith("_")]
+    assert {"load_cloth", "settle", "positions", "pick_and_place", "render"} <= set(methods)
+    for name in methods:
+        want = inspect.signature(getattr(ClothSim, name), eval_str=True)
+        got = inspect.signature(getattr(PyBulletClothSim, name), eval_str=True)
+        assert got == want, f"PyBulletClothSim.{name}{got} differs from ClothSim.{name}{want}"
 
 
 def test_positions_keep_mesh_order_and_lie_flat(settled):

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+import os
+
 import pytest
 
 torch = pytest.importorskip("torch")
@@ -114,3 +117,54 @@ def test_a_model_of_another_shape_is_refused(tmp_path):
     path = save_checkpoint(tmp_path / "c", {}, model, epoch=0, data_digest="d")
     with pytest.raises(CheckpointError, match="does not fit Linear"):
         load_checkpoint(path, torch.nn.Linear(4, 8))
+
+
+class _Touch:
+    """Unpickling this runs `touch path`."""
+
+    def __init__(self, path) -> None:
+        self.path = str(path)
+
+    def __reduce__(self):
+        return os.system, (f"touch {self.path}",)
+
+
+def test_optimizer_and_scaler_state_load_with_weights_only_and_a_payload_does_not_run(
+        tmp_path):
+    model, opt = _trained()
+    scaler = torch.amp.GradScaler("cpu", init_scale=1024.0)
+    path = save_checkpoint(tmp_path / "c", {}, model, opt, epoch=1, data_digest="d",
+                           scaler=scaler)
+    states = torch.load(path / ckpt.OPTIMIZER_FILE, weights_only=True)  # what load does
+    assert states["scaler"]["scale"] == 1024.0
+    other, other_opt = _trained(seed=1)
+    other_scaler = torch.amp.GradScaler("cpu")
+    load_checkpoint(path, other, other_opt, scaler=other_scaler)
+    assert other_scaler.get_scale() == 1024.0
+    assert str(opt.state_dict()) == str(other_opt.state_dict())
+    # a crafted optimizer.pt, with state.json's digest updated to match it
+    marker = tmp_path / "pwned"
+    torch.save({"optimizer": _Touch(marker), "scaler": None}, path / ckpt.OPTIMIZER_FILE)
+    state = json.loads((path / ckpt.STATE_FILE).read_text())
+    state["sha256"][ckpt.OPTIMIZER_FILE] = ckpt.file_digest(path / ckpt.OPTIMIZER_FILE)
+    (path / ckpt.STATE_FILE).write_text(json.dumps(state))
+    with pytest.raises(CheckpointError) as info:
+        load_checkpoint(path, other, other_opt)
+    assert not marker.exists()
+    message = str(info.value)
+    assert "\n" not in message and f"{os.system.__module__}.system" in message
+    assert message.startswith(f"checkpoint {path}: refused to load {ckpt.OPTIMIZER_FILE}")
+
+
+def test_every_file_of_a_checkpoint_has_the_umask_mode(tmp_path):
+    """safetensors writes 0600 and mkdtemp 0700; the checkpoint follows the umask."""
+    model, opt = _trained()
+    before = os.umask(0o027)
+    try:
+        target = save_checkpoint(tmp_path / "last", {"m": 1}, model, opt, epoch=1,
+                                 data_digest="d")
+    finally:
+        os.umask(before)
+    modes = {p.name: oct(p.stat().st_mode & 0o777) for p in [target, *target.iterdir()]}
+    assert modes == {name: "0o750" if name == "last" else "0o640" for name in modes}, modes
+    assert len(modes) == 5

@@ -159,7 +159,7 @@ def test_a_real_dataset_gives_the_builders_observations(shared_cache):
     assert [s for _, _, s in data.samples] == [0, 2, 3]  # step 1 is held out in seed 0
     last = data[2]
     assert last["context_valid"].tolist() == [True, True, True]  # step 1 included
-    obs = demo_observation(DemoDataset(path).episode(0), 3, 3)
+    obs = demo_observation(DemoDataset(path).episode(0), 3, 3, subgoal_frames=True)
     assert last["context_instructions"] == [k.instruction for k in obs.context]
     assert np.array_equal(last["depth"].numpy(), obs.depth)
     assert np.array_equal(last["subgoals"].numpy(), np.stack(obs.subgoals))
