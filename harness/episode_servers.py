@@ -40,6 +40,7 @@ from harness.sim.isolation import (
     ParentPipe,
     _context,
     prepare_child,
+    start_process,
     stop_processes,
 )
 from harness.types import Observation
@@ -161,7 +162,7 @@ def run_episodes(specs: Sequence[RolloutSpec], workers: int = 1, *, method: str 
         parent, child = ctx.Pipe(duplex=True)
         process = ctx.Process(target=_serve, args=(child, spec, policy_here),
                               name=f"fold-harness-episode-{index}")
-        process.start()
+        start_process(process)
         child.close()
         running[parent] = _Server(index, spec, process, parent, policy,
                                   started=time.monotonic())
@@ -252,7 +253,7 @@ def serve_one(spec: RolloutSpec, answer: Callable[[Observation], tuple[Reply, fl
     process = _context().Process(target=_serve, args=(child, spec, answer is None),
                                  name="fold-harness-episode")
     started = time.monotonic()
-    process.start()
+    start_process(process)
     child.close()
     act_seconds: list[float] = []
     try:

@@ -7,9 +7,14 @@ turns either into one line and the shell's exit status: 128 + the signal's numbe
 
 An exception raised by a signal handler is lost when the signal lands in code whose
 exceptions Python ignores (a `__del__`, an at-fork hook: a DataLoader forking its
-workers), and the command would go on as if nothing had happened. So until the
-exception has left the `signals_raise()` block, the signal is sent again every
-`REDELIVER_S` seconds, and the lost one prints no "Exception ignored" traceback.
+workers), and the command would go on as if nothing had happened. Python reports such a
+loss to `sys.unraisablehook`; there the signal is sent again (`REDELIVER_S` later, outside
+the code that lost it), and the lost one prints no "Exception ignored" traceback.
+
+Once raised, the interrupt is not raised again while it unwinds: the cleanups it runs
+(a partial dataset removed, episode processes stopped) must not be cut short by a
+repeat. A second Ctrl-C at least `INSIST_S` after the first raises again, for an
+interrupt that some code caught and dropped.
 """
 
 from __future__ import annotations
@@ -20,9 +25,14 @@ import os
 import signal
 import sys
 import threading
+import time
 from collections.abc import Iterator
 
-REDELIVER_S = 2.0
+from harness.held_signals import hold_signal
+from harness.sim.isolation import stop_processes
+
+REDELIVER_S = 0.05  # after a lost interrupt, the signal is sent again this much later
+INSIST_S = 2.0  # a repeat this long after the first interrupt raises again
 
 
 class Terminated(KeyboardInterrupt):
@@ -37,32 +47,39 @@ def exit_status(interrupt: KeyboardInterrupt) -> int:
 
 @contextlib.contextmanager
 def signals_raise() -> Iterator[None]:
-    """Within the block, SIGINT raises KeyboardInterrupt and SIGTERM `Terminated`, again
-    until the exception leaves the block; afterwards the handlers are restored, or, after
-    an interrupt, left to ignore both. A no-op off the main thread, where Python cannot
-    set signal handlers."""
+    """Within the block, SIGINT raises KeyboardInterrupt and SIGTERM `Terminated`, once
+    (again only when it was lost, or on a repeat after `INSIST_S`); afterwards the handlers
+    are restored, or, after an interrupt, left to ignore both. A no-op off the main thread,
+    where Python cannot set signal handlers."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     left = threading.Event()
+    raised_at: list[float] = []  # when the interrupt was raised; empty while none was
     received: list[int] = []
-
-    def redeliver(signum: int) -> None:
-        while not left.wait(REDELIVER_S):
-            os.kill(os.getpid(), signum)
 
     def handler(signum: int, frame: object) -> None:
         if left.is_set():  # a late redelivery, or a second Ctrl-C after the line
             return
-        if not received:
-            received.append(signum)
-            threading.Thread(target=redeliver, args=(signum,), daemon=True,
-                             name="fold-harness-redeliver").start()
+        if raised_at and time.monotonic() - raised_at[0] < INSIST_S:
+            return  # the first is unwinding through its cleanups: let them finish
+        if hold_signal(signum):  # in harness.held_signals.held(): raised at its end
+            return
+        received[:] = [signum]
+        raised_at[:] = [time.monotonic()]
         raise Terminated if signum == signal.SIGTERM else KeyboardInterrupt
+
+    def send_again(signum: int) -> None:
+        if not left.wait(REDELIVER_S):
+            os.kill(os.getpid(), signum)
 
     def unraisable(info: sys.UnraisableHookArgs) -> None:
         if not (info.exc_type and issubclass(info.exc_type, KeyboardInterrupt)):
-            hook(info)  # an interrupt lost there is sent again: no "Exception ignored"
+            hook(info)
+            return
+        raised_at.clear()  # lost: the one sent again must raise
+        threading.Thread(target=send_again, args=(received[0] if received else signal.SIGINT,),
+                         daemon=True, name="fold-harness-redeliver").start()
 
     hook = sys.unraisablehook
     sys.unraisablehook = unraisable
@@ -92,6 +109,4 @@ def close_progress_bars() -> None:
 def stop_children() -> None:
     """Stop the child processes still running after an interrupt (a generator of episodes
     the interrupt left suspended); multiprocessing would otherwise wait for them at exit."""
-    from harness.sim.isolation import stop_processes
-
     stop_processes(multiprocessing.active_children())

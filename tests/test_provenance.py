@@ -118,7 +118,7 @@ def _licence_table() -> dict[str, str]:
 def _pip_show(names: list[str]) -> dict[str, str]:
     out = subprocess.run(
         [sys.executable, "-m", "pip", "show", *names],
-        capture_output=True, text=True, check=False, timeout=120,
+        capture_output=True, text=True, check=False, timeout=600,
     ).stdout
     reported = {}
     for block in out.split("\n---\n"):

@@ -33,6 +33,7 @@ from harness.data import zarr_store
 from harness.data.episode import FINAL_ARRAYS, STEP_ARRAYS, DemoEpisode
 from harness.data.manifest import WRITER_LOCK, build_manifest
 from harness.data.schema import EPISODES_GROUP, FORMAT, FORMAT_VERSION, episode_key
+from harness.held_signals import held
 from harness.jsonvalues import jsonable
 
 # Images are chunked one step per chunk (a reader of one step decodes one frame); the
@@ -114,11 +115,12 @@ class DatasetWriter:
         tmp.mkdir()
         self._tmp = tmp
         try:
-            self._root = zarr_store.create_root(tmp)  # mode "w" empties the directory
-            self._lock_fd = os.open(tmp / WRITER_LOCK, os.O_RDWR | os.O_CREAT, 0o666)
-            fcntl.flock(self._lock_fd, fcntl.LOCK_EX)
-            remove_stale_partials(self.path.parent)
-            self._episodes = self._root.create_group(EPISODES_GROUP)
+            with held():  # zarr writes on a thread of its own (harness/held_signals.py)
+                self._root = zarr_store.create_root(tmp)  # mode "w" empties the directory
+                self._lock_fd = os.open(tmp / WRITER_LOCK, os.O_RDWR | os.O_CREAT, 0o666)
+                fcntl.flock(self._lock_fd, fcntl.LOCK_EX)
+                remove_stale_partials(self.path.parent)
+                self._episodes = self._root.create_group(EPISODES_GROUP)
         except BaseException:
             self._discard()
             raise
@@ -160,15 +162,16 @@ class DatasetWriter:
             "cloth": dict(episode.cloth),
             "camera": dict(episode.camera),
         }, f"episode {index}")
-        group = self._episodes.create_group(episode_key(index))
-        group.attrs.update(attrs)
-        for name in STEP_ARRAYS:
-            data = np.ascontiguousarray(episode.stacked(name))
-            chunks = (1, *data.shape[1:]) if name in _PER_STEP_CHUNKS else data.shape
-            zarr_store.write_array(group, name, data, chunks)
-        for name in FINAL_ARRAYS:
-            data = np.ascontiguousarray(getattr(episode, name))
-            zarr_store.write_array(group, name, data, data.shape)
+        with held():  # zarr writes on a thread of its own (harness/held_signals.py)
+            group = self._episodes.create_group(episode_key(index))
+            group.attrs.update(attrs)
+            for name in STEP_ARRAYS:
+                data = np.ascontiguousarray(episode.stacked(name))
+                chunks = (1, *data.shape[1:]) if name in _PER_STEP_CHUNKS else data.shape
+                zarr_store.write_array(group, name, data, chunks)
+            for name in FINAL_ARRAYS:
+                data = np.ascontiguousarray(getattr(episode, name))
+                zarr_store.write_array(group, name, data, data.shape)
         self._episode_steps.append(episode.num_steps)
         self._training_steps.append(list(episode.training_steps))
         return index
@@ -181,6 +184,10 @@ class DatasetWriter:
                                   "pass overwrite=True")
 
     def _finish(self) -> None:
+        with held():  # an interrupt waits for the dataset to be whole, or raises before
+            self._finish_held()
+
+    def _finish_held(self) -> None:
         assert self._tmp is not None
         manifest = build_manifest(self._tmp)
         self._root.attrs.update({

@@ -32,6 +32,8 @@ from collections.abc import Callable, Iterable, Iterator
 from multiprocessing.connection import Connection, wait
 from typing import Any, TypeVar
 
+from harness.held_signals import held
+
 T = TypeVar("T")
 R = TypeVar("R")
 
@@ -145,6 +147,13 @@ class ParentPipe:
         self._conn.close()
 
 
+def start_process(process: Any) -> None:
+    """`process.start()`, whole: an interrupt meanwhile is raised once it has returned
+    (harness/held_signals.py says why)."""
+    with held():
+        process.start()
+
+
 def stop_processes(processes: Iterable[Any], grace_s: float = _STOP_GRACE_S) -> None:
     """Stop child processes: SIGTERM (a child of `prepare_child` cleans up and exits
     quietly), then SIGKILL for any still alive after `grace_s`; all are joined."""
@@ -190,7 +199,7 @@ class _Job:
         self.reader, writer = ctx.Pipe(duplex=False)
         self.process = ctx.Process(target=_child, args=(writer, fn, args, kwargs),
                                    name=f"fold-harness-isolated-{index}")
-        self.process.start()
+        start_process(self.process)
         writer.close()
 
     def outcome(self) -> Any:

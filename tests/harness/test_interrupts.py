@@ -193,7 +193,7 @@ def test_an_interrupted_training_names_its_last_epoch_and_resumes(tmp_path, shar
 def test_an_interrupt_lost_in_a_destructor_is_sent_again():
     """A signal handler's exception raised in a `__del__` (or an at-fork hook: a DataLoader
     forking its workers) is ignored by Python, and the command went on to exit 0."""
-    from harness.interrupts import REDELIVER_S, Terminated, signals_raise
+    from harness.interrupts import INSIST_S, Terminated, signals_raise
 
     class Swallows:
         def __del__(self) -> None:
@@ -205,11 +205,59 @@ def test_an_interrupt_lost_in_a_destructor_is_sent_again():
     try:
         with pytest.raises(Terminated), signals_raise():
             Swallows()
-            while time.monotonic() - started < 5 * REDELIVER_S:
+            while time.monotonic() - started < 5 * INSIST_S:
                 time.sleep(0.01)
-        assert REDELIVER_S <= time.monotonic() - started < 2 * REDELIVER_S
+        assert time.monotonic() - started < INSIST_S
         os.kill(os.getpid(), signal.SIGTERM)  # afterwards: quiet, the line is printed
         time.sleep(0.1)
+    finally:
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
+
+
+def test_a_repeated_signal_does_not_cut_the_cleanup_short():
+    """The cleanups an interrupt runs (a partial dataset removed, children stopped) finish
+    even when the signal comes again meanwhile, as a redelivery or an impatient Ctrl-C."""
+    from harness.interrupts import signals_raise
+
+    handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    cleaned = []
+    try:
+        with pytest.raises(KeyboardInterrupt), signals_raise():
+            try:
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(5)  # interrupted here
+            finally:
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.2)  # the repeat's handler runs here and must not raise
+                cleaned.append(True)
+        assert cleaned == [True]
+    finally:
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
+
+
+def test_an_interrupt_waits_until_a_child_has_started():
+    """An interrupt in the middle of `Process.start` left the child reading half of its
+    start-up message: it printed an EOFError traceback from inside multiprocessing."""
+    from harness.interrupts import signals_raise
+    from harness.sim.isolation import start_process
+
+    class SlowStart:
+        started = False
+
+        def start(self) -> None:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.2)  # the handler runs here: held, not raised
+            self.started = True
+
+    handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    process = SlowStart()
+    try:
+        with pytest.raises(KeyboardInterrupt), signals_raise():
+            start_process(process)
+            time.sleep(5)  # raised here, once the start is done
+        assert process.started
     finally:
         for sig, handler in handlers.items():
             signal.signal(sig, handler)
