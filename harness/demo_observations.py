@@ -3,7 +3,7 @@
 Training and acting both go through `harness.observations.observation_at`, the function the
 episode loop (`harness.episodes.run_episode`) builds every observation with: here it gets
 the demonstration's recorded frames in the same roles, so a model trains on the inputs it
-will be given (DESIGN.md, "Learned methods"):
+will be given (docs/architecture.md, "The data path"):
 
     frame      step k's frame before its action
     context    the keyframes of steps 0..k-1 (frame before, instruction), oracle steps

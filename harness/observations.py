@@ -3,8 +3,9 @@
 It lives apart from `harness.episodes` (the episode loop, which imports the simulator and
 the method registry) so that the demonstration-side builder, `harness.demo_observations`,
 and the learners' datasets can build observations without loading the protocol. The
-episode loop imports it from here, so both sides run the same lines (DESIGN.md: "One
-function turns a demonstration step into the exact `Observation` evaluation gives").
+episode loop imports it from here, so both sides run the same lines (docs/architecture.md,
+"The data path": one function turns a demonstration step into the exact `Observation`
+evaluation gives).
 """
 
 from __future__ import annotations

@@ -1,7 +1,8 @@
 """Image-frame labels of the 3x3 cloth keypoints after a rotation.
 
-Conventions (DESIGN.md): world z-up, the camera looks straight down, image up = world +y,
-image right = world +x, and a positive rotation is counter-clockwise seen from above.
+Conventions (docs/architecture.md, "Conventions"): world z-up, the camera looks straight
+down, image up = world +y, image right = world +x, and a positive rotation is
+counter-clockwise seen from above.
 Canonical keypoint `row*3+col` sits at normalised position (x, y) = (col-1, 1-row): 0 is
 top-left, 2 top-right, 6 bottom-left, 8 bottom-right, 1/3/5/7 the up/left/right/down edge
 midpoints, 4 the centre.

@@ -1,8 +1,8 @@
 """Demonstrations as a torch `Dataset`: one sample per training step, evaluation's inputs.
 
 Every sample is built through `harness.demo_observations.demo_observation`, the function
-that gives the exact `Observation` evaluation gives at that step (DESIGN.md, "Learned
-methods"), so context and subgoal windows hold what a policy will see: the previous
+that gives the exact `Observation` evaluation gives at that step (docs/architecture.md, "The
+data path"), so context and subgoal windows hold what a policy will see: the previous
 keyframes, oracle steps included, and the depth after each step.
 
 * Multi-task mixing: the samples are the union of the training steps of every dataset

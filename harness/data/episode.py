@@ -12,8 +12,8 @@ each step, so a dataset that dropped the non-training steps could not rebuild wh
 is given (docs/protocol.md). The final frame (after the last step) is the last subgoal.
 
 Actions are stored per arm, in `ARMS` order ("left", "right"), with an explicit `arm_active`
-flag; an idle arm's row is zeros and inactive, never a magic -1 (DESIGN.md, "The one policy
-interface").
+flag; an idle arm's row is zeros and inactive, never a magic -1 (docs/architecture.md,
+"Conventions").
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """baselines.common stays off the evaluation protocol: it may import harness.types and
 harness.data, never harness.evaluation, harness.episodes, harness.sim, harness.cli or tasks
-(DESIGN.md, "Learned methods"). Each module is imported in a fresh interpreter, so what
-another test imported cannot hide (or fake) a violation (tests/baselines/conftest.py)."""
+(docs/architecture.md, "Learned methods"). Each module is imported in a fresh interpreter,
+so what another test imported cannot hide (or fake) a violation (tests/baselines/conftest.py)."""
 
 from __future__ import annotations
 
