@@ -6,8 +6,8 @@
     towers       loading the image and text encoders (HF id or local dir, or from
                  scratch), LoRA; the text loading and its frozen-text cache are
                  baselines/common/text.py's
-    model        the fusion transformer over [text, context, current image] tokens
-    decoder      the 1x1-convolution heatmap decoders
+    model        the fusion transformer over [text, context, current image] tokens, with
+                 the 1x1-convolution heatmap decoders of baselines/common/decoder.py
     training     loss, the shared trainer, checkpoints
     policy       acting: argmax, pick snapped to the cloth mask
 """
