@@ -4,7 +4,7 @@ For every garment kind at several resolutions, prints per mesher: vertex count, 
 angle, 5th-percentile angle (over all triangle corners' per-triangle minimum), share of
 triangles whose minimum angle is below 30 deg, edge length mean and standard deviation
 relative to the target edge length, mesh area over polygon area, and time. The Triangle
-column is the mesher fold-harness used before issue #15, rebuilt here from the same
+column is the mesher fold-harness used until December 2026, rebuilt here from the same
 resampled outline with the same switches (min angle 30 deg, max area 1.2 x equilateral);
 it runs only when the `triangle` package is installed (it is no longer a dependency).
 Run:

@@ -4,12 +4,12 @@
         --> voxel grid (one point per occupied voxel: the mean of its points)
         --> farthest point sampling to `num_points` (all of them when fewer)
 
-The point-cloud steps are numpy, not open3d. The issue asked for open3d (`open3d-cpu`);
-its wheel installs but does not import on a machine without the system library
-libusb-1.0 (`ImportError: libusb-1.0.so.0`), which is outside pip's reach. Both steps are
-short here and do what open3d's `voxel_down_sample` (the mean of each voxel's points) and
-`farthest_point_down_sample` (start at the first point) do, deterministically: voxels are
-ordered by their integer grid key, and the sampling starts at the first of them.
+The point-cloud steps are numpy, not open3d (`open3d-cpu`): its wheel installs but does not
+import on a machine without the system library libusb-1.0 (`ImportError: libusb-1.0.so.0`),
+which is outside pip's reach. Both steps are short here and do what open3d's
+`voxel_down_sample` (the mean of each voxel's points) and `farthest_point_down_sample`
+(start at the first point) do, deterministically: voxels are ordered by their integer grid
+key, and the sampling starts at the first of them.
 
 Also here: the pick label (the sampled point nearest the demonstrated pick) and the way
 back from a point to a pixel, both through the same camera (harness/camera.py).

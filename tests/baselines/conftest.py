@@ -42,8 +42,8 @@ def package_modules(package: str) -> list[str]:
 def loaded(*modules: str) -> list[str]:
     """Every module a fresh interpreter holds once it has imported `modules`: what other
     tests imported cannot hide (or fake) a violation."""
-    # importing torch, transformers and torch_geometric takes seconds alone but over two
-    # minutes on 2 cores shared with a training run: the limit only catches a hang
+    # importing torch, transformers and torch_geometric takes seconds, but minutes on a
+    # busy machine: the limit only catches a hang
     done = subprocess.run([sys.executable, "-c", PROBE, *modules], cwd=ROOT,
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]

@@ -343,7 +343,8 @@ def _rgb_chunks(path: Path, episode: int = 1) -> list[Path]:
 
 @pytest.mark.parametrize("check", ["validate", "episode", "verify_files"])
 def test_deleted_chunk_is_corrupt_not_zeros(tmp_path, check):
-    """Issue #7 case 3: zarr reads a missing chunk as the fill value (a black frame)."""
+    """A deleted chunk makes the dataset corrupt, though zarr would read it as the fill
+    value (a black frame)."""
     path = write(tmp_path / "demos", make_episodes())
     chunk = _rgb_chunks(path)[0]
     chunk.unlink()
@@ -393,7 +394,8 @@ def test_extra_file_and_old_version_are_refused(tmp_path):
 
 
 def test_stale_partial_is_removed_but_a_live_writer_is_not(tmp_path):
-    """Issue #7 case 7 (the killed `harness demos` itself is in tests/harness/test_demos)."""
+    """A stale partial directory is removed, a live writer's is not (the killed `harness
+    demos` itself is in tests/harness/test_demos)."""
     live = DatasetWriter(tmp_path / "live", PARAMS, VERSIONS).__enter__()
     live_dir = next(p for p in tmp_path.iterdir() if p.name.startswith(".live.partial-"))
     dead = tmp_path / ".dead.partial-123-0123abcd"

@@ -1,5 +1,5 @@
 """Actions the protocol refuses: recorded as failed method steps naming the reason, never
-executed (issue #7 case 4)."""
+executed."""
 
 from __future__ import annotations
 

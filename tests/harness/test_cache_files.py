@@ -1,4 +1,4 @@
-"""A damaged cache entry is recomputed with a one-line warning (issue #7 case 8)."""
+"""A damaged cache entry is recomputed with a one-line warning."""
 
 from __future__ import annotations
 

@@ -133,7 +133,7 @@ def test_plugin_package_is_listed_and_evaluated(tmp_path, shared_cache, plugin_e
     assert run.returncode == 0, run.stderr
     assert "| mean_place | half |" in run.stdout
 
-# -- issue #7: one-line errors, validation, listing ------------------------------------
+# -- one-line errors, validation, listing ---------------------------------------------
 
 
 def _one_line_error(argv: list[str], capsys) -> str:
@@ -151,7 +151,8 @@ def _eval_args(out: Path, cache: Path, *extra: str) -> list[str]:
 
 
 def test_unusable_out_and_cache_are_one_line_errors(tmp_path, shared_cache, capsys):
-    """Case 8. Running as root, permission bits cannot make a directory unwritable, so the
+    """An --out or cache that is a file, or under one, is refused in one line. Running as
+    root, permission bits cannot make a directory unwritable, so the
     unwritable case is a path under a regular file (mkdir fails as it would on a read-only
     disk); the probe-file check behind it is the same for both."""
     a_file = tmp_path / "a-file"
@@ -187,7 +188,8 @@ def test_unusable_out_and_cache_are_one_line_errors(tmp_path, shared_cache, caps
      "method 'random' has no presets (it takes --method-config only); drop --method-preset"),
 ])
 def test_bad_counts_and_configs_are_refused_in_one_line(argv, message, tmp_path, capsys):
-    """Case 9: 0 episodes used to print `0 steps` with rc 0, 0 workers one per CPU."""
+    """Counts below 1 and unknown config keys or presets are refused in one line, before
+    any record is written."""
     out = tmp_path / "o"
     full = [*argv, "--task", "corner", "--preset", "tiny", "--cache", str(tmp_path / "c"),
             "--no-progress", "--out", str(out)]
@@ -209,7 +211,7 @@ def test_list_aligns_columns_to_the_longest_name(plugin_env):
 
 
 def test_list_into_a_closed_pipe_ends_quietly():
-    """Case 8: `harness list | head` printed a BrokenPipeError traceback."""
+    """`harness list | head` ends quietly, with no BrokenPipeError traceback."""
     read_end, write_end = os.pipe()
     os.close(read_end)  # the reader has already gone, as `head` does
     try:

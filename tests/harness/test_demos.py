@@ -79,7 +79,7 @@ def test_cached_dataset_with_other_parameters_is_refused(tmp_path, shared_cache)
 
 
 def test_killed_demos_leave_no_partial_directory_behind(tmp_path, shared_cache):
-    """Issue #7 case 7: a killed `harness demos` left `.NAME.partial-*` forever."""
+    """The partial directory of a killed `harness demos` is removed by the next writer."""
     out = tmp_path / "demos"
     args = [sys.executable, "-m", "harness.cli", "demos", "--task", "corner", "--episodes", "2",
             "--preset", "tiny", "--out", str(out), "--cache", str(shared_cache),
@@ -105,7 +105,7 @@ def test_killed_demos_leave_no_partial_directory_behind(tmp_path, shared_cache):
 
 
 def test_cached_dataset_with_a_deleted_chunk_is_refused(tmp_path, shared_cache, capsys):
-    """Issue #7 case 3: the chunk read as zeros and both checks passed."""
+    """A cached dataset with a deleted chunk is refused in one line, not read as zeros."""
     cache = tmp_path / "cache"
     cache.mkdir()
     (shared_cache / "states").mkdir(exist_ok=True)

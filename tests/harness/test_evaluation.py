@@ -75,7 +75,7 @@ def test_a_run_made_under_other_physics_is_refused(tmp_path, shared_cache):
         evaluate(config)
 
 
-# -- issue #7: records whose parameters cannot be proven are refused ---------------------
+# -- records whose parameters cannot be proven are refused ------------------------------
 
 
 def _cli_eval(out, cache, method="oracle", episodes=1) -> list[str]:
@@ -101,7 +101,8 @@ def _one_line_refusal(argv, capsys) -> str:
 
 def test_records_without_their_run_json_are_refused(tmp_path, shared_cache, finished_run,
                                                      capsys):
-    """Case 2: the new method's name used to be put over the old method's numbers."""
+    """Records without their run.json are refused in one line and left untouched, so a
+    new method's name is never put over another method's numbers."""
     out = tmp_path / "run"
     shutil.copytree(finished_run, out)
     (out / "run.json").unlink()
@@ -124,7 +125,8 @@ def test_records_without_their_run_json_are_refused(tmp_path, shared_cache, fini
 ])
 def test_foreign_or_malformed_records_are_one_line_errors(tmp_path, shared_cache, finished_run,
                                                           capsys, damage, message):
-    """Case 8: a TypeError / KeyError traceback before."""
+    """Foreign or malformed records are refused in one line naming the line, not with a
+    traceback."""
     out = tmp_path / "run"
     shutil.copytree(finished_run, out)
     records = out / "records.jsonl"

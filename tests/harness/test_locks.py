@@ -1,4 +1,4 @@
-"""One writer per --out and per dataset (issue #7 case 6)."""
+"""One writer per --out and per dataset."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""A method's exception is its own failure, recorded, never the run's end (issue #7 case 5)."""
+"""A method's exception is its own failure, recorded, never the run's end."""
 
 from __future__ import annotations
 

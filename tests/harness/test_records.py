@@ -67,7 +67,8 @@ def test_anything_but_a_record_is_refused_naming_file_and_line(tmp_path, line, m
 
 
 def test_resume_from_a_torn_tail_is_byte_identical(tmp_path, shared_cache):
-    """Issue #7 case 1: the redone record used to be glued to the fragment and lost."""
+    """A resumed run cuts a torn last line off, so the redone record starts on a line of
+    its own and the records come out byte-identical to an uninterrupted run's."""
     config = EvalConfig(method="oracle", task="triangle", out=tmp_path / "torn",
                         splits=("si",), episodes=3, sim_preset="tiny", cache_dir=shared_cache,
                         progress=False)
@@ -216,7 +217,7 @@ def test_chaining_keeps_a_torn_tail_for_the_resume_to_cut(tmp_path):
 
 @pytest.mark.parametrize("command", ["table", "chart"])
 def test_table_and_chart_refuse_an_edited_run(tmp_path, capsys, command):
-    """The issue's case: one record made a success by hand (the split's rate would rise)."""
+    """A record made a success by hand (the split's rate would rise) is refused."""
     run = _copy_run(tmp_path)
     path = run / "records.jsonl"
     lines = path.read_bytes().splitlines(keepends=True)

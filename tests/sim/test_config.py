@@ -55,12 +55,12 @@ def test_the_glitch_rules_are_on_by_default_and_change_the_keys():
 
 def test_preset_keys_are_pinned(monkeypatch):
     """Every cache (initial states, references, demonstrations) and every run.json holds
-    these keys: a change here re-makes every user's caches and refuses their resumes, so it
-    must be deliberate (docs/simulator.md, "Cache keys of later fields"). The keys changed
-    once, on purpose, when glitch_throw_speed and glitch_spread went on (the old physics,
-    of commit b3949e6 to 3cfcacb, had 2e750abf09b598ef and c9aac0923d1ec41c; checked
-    below). They are the keys of the first simulator revision; a later revision changes
-    them all (tests/harness/test_cache_keys.py)."""
+    these keys: a change here re-makes every user's caches and refuses their resumes, so it must
+    be deliberate (docs/simulator.md, "Cache keys of later fields"). The keys changed once,
+    on purpose, when glitch_throw_speed and glitch_spread went on (the old physics had
+    2e750abf09b598ef and c9aac0923d1ec41c; checked below). They are the keys of the first
+    simulator revision; a later revision changes them all
+    (tests/harness/test_cache_keys.py)."""
     import harness.sim.config as sim_config
     from harness.jsonvalues import parameters_digest
     from harness.sim.config import get_preset
