@@ -124,7 +124,7 @@ class EvalConfig:
 
 def validate_splits(splits: Iterable[str]) -> tuple[str, ...]:
     """The splits, each once; a one-line ValueError for none, an unknown one or a repeat
-    (`--split si,si` used to run every episode twice)."""
+    (`--split si,si` would run every episode twice)."""
     chosen = tuple(splits)
     valid = ", ".join(EVAL_SPLITS)
     if not chosen:

@@ -59,7 +59,7 @@ def test_a_killed_holder_does_not_block(tmp_path):
 
 
 def test_two_demos_sharing_a_cache_both_get_the_dataset(tmp_path, shared_cache):
-    """The loser used to crash with FileExistsError; now it waits and reuses."""
+    """The loser waits for the winner's dataset and reuses it, with no FileExistsError."""
     cache = tmp_path / "cache"
     cache.mkdir()
     (shared_cache / "states").mkdir(exist_ok=True)

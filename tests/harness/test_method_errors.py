@@ -38,7 +38,7 @@ def test_method_errors_are_recorded_and_the_run_goes_on(tmp_path, shared_cache, 
     stats = json.loads((out / "summary.json").read_text())["splits"]["si"]
     assert (stats["steps"], stats["success_rate"], stats["method_error_episodes"]) == (4, 0.0, 2)
     # the table over this run marks the cell with its counts and does not rank it, though
-    # its 0.0 is the only ranked number of the column (it used to print bold)
+    # its 0.0 is the only number of the column (it is not printed bold)
     table = subprocess.run([sys.executable, "-m", "harness.cli", "table", str(out)],
                            capture_output=True, text=True, env=plugin_env)
     assert table.returncode == 0, table.stderr

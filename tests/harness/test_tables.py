@@ -349,7 +349,7 @@ def test_summary_that_says_trained_is_trusted(tmp_path: Path, capsys) -> None:
 
 def test_missing_checkpoint_run_is_marked_not_ranked(tmp_path: Path, capsys) -> None:
     """`harness eval --method bifold --checkpoint /nonexistent`: every episode a method
-    error, 0.0 in the `unknown` column, where it used to be bold as the only learned run."""
+    error, 0.0 in the `unknown` column, not bold though it is the only learned run."""
     _run(tmp_path, "bifold", "corner", {"si": [[(True, False)]] * 20},
          statuses={"si": ["method_error"] * 20},
          extra={"checkpoint": "/nonexistent", "training": {
