@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from harness.evaluation import EvalConfig, evaluate
-from harness.metrics import SUCCESS_THRESHOLD_M
+from harness.protocol.metrics import SUCCESS_THRESHOLD_M
 from tasks import list_tasks
 
 OFFSETS_M = (0.0, 0.005, 0.01, 0.02, 0.03, 0.05)

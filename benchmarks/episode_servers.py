@@ -1,6 +1,7 @@
 """Episodes per minute for a small torch policy: one load vs a load per episode, batched vs not.
 
-The episode servers (harness/episode_servers.py) keep the policy in the evaluating process.
+The episode servers (harness/executors/episode_servers.py) keep the policy in the evaluating
+process.
 This script measures what that buys on the CPU, with a small convolutional heatmap policy
 (random weights: acting costs the same trained or not) on the tiny cloth preset:
 

@@ -7,7 +7,7 @@ needs its place within 1 to 2 cm to pass the 12.5 mm threshold (results/README.m
 the picks and places land"): a table of pixel errors per task says which head to work on.
 
 The observations are the ones evaluation would give at those steps
-(`harness.demo_observations.demo_observation`), so no simulator runs; the held-out episodes
+(`harness.protocol.demo_observations.demo_observation`), so no simulator runs; the held-out episodes
 are the trainer's own validation split (`baselines.common.data.DemoTorchDataset`, split
 "val", the seed and fraction from the checkpoint), so none of them was trained on.
 `--split train` measures the episodes it trained on instead (`--max-episodes` of them, spread
@@ -30,8 +30,8 @@ import numpy as np
 
 from baselines.common.data import DemoTorchDataset
 from harness.data import DemoDataset
-from harness.demo_observations import demo_observation
 from harness.methods.registry import get_method
+from harness.protocol.demo_observations import demo_observation
 
 WITHIN_PX = (2, 4, 8)  # about 0.7, 1.5 and 3 cm of table on the default camera
 

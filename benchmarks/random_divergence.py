@@ -19,7 +19,7 @@ import argparse
 import time
 from collections import Counter
 
-from harness.episodes import RolloutResult, RolloutSpec, rollout
+from harness.protocol.episodes import RolloutResult, RolloutSpec, rollout
 from harness.sim import config as sim_config
 from harness.sim import pybullet_backend
 from harness.sim.isolation import isolated_map

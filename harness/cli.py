@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from harness.metrics import DEFAULT_RATE
+from harness.protocol.metrics import DEFAULT_RATE
 from tasks.registry import PAPER_EPISODES_PER_SPLIT as DEFAULT_EPISODES
 
 DEFAULT_CACHE = Path(os.environ.get("FOLD_HARNESS_CACHE", ".cache/fold-harness"))
@@ -259,7 +259,7 @@ def cmd_eval(args: argparse.Namespace, checkpoint: str | None,
     `method_config` (default: --method-preset and --method-config resolved).
     """
     from harness.evaluation import check_config, evaluate
-    from harness.tables import summary_row, validate_rate
+    from harness.report.tables import summary_row, validate_rate
 
     validate_rate(args.rate)
     if method_config is None:
@@ -317,8 +317,8 @@ def cmd_demos(args: argparse.Namespace) -> Path:
 def cmd_train(args: argparse.Namespace) -> Path:
     """Train on `--dataset`, or on the (cached) demonstrations of `--task` (one or all)."""
     from harness.data import DemoDataset
-    from harness.records import write_json_atomic
-    from harness.timings import record_training_sitting
+    from harness.protocol.records import write_json_atomic
+    from harness.protocol.timings import record_training_sitting
 
     config = _method_config(args)  # a bad key is refused before any demonstration is made
     dataset = args.dataset
@@ -333,7 +333,8 @@ def cmd_train(args: argparse.Namespace) -> Path:
     # the shared trainer here, or in a Ray task on a GPU node (harness/executors)
     _executor(args).train(args.method, Path(dataset), config, out, args.seed, args.device)
     # seconds apart from training.json, whose bytes the same seed reproduces; each
-    # sitting (a resume, a reuse of the finished checkpoint) adds its own (harness/timings.py)
+    # sitting (a resume, a reuse of the finished checkpoint) adds its own
+    # (harness/protocol/timings.py)
     record_training_sitting(out, time.monotonic() - started, args.device)
     write_json_atomic(out / "training.json", {
         "method": args.method, "seed": args.seed,
@@ -353,9 +354,9 @@ def _preset_used(args: argparse.Namespace) -> str | None:
 
 
 def cmd_render(args: argparse.Namespace) -> Path:
-    """One episode of --method beside the oracle's reference (harness.render_rollout)."""
-    from harness.pictures import format_of
-    from harness.render_rollout import RenderRequest, render_episode
+    """One episode of --method beside the oracle's reference (harness.report.render_rollout)."""
+    from harness.report.pictures import format_of
+    from harness.report.render_rollout import RenderRequest, render_episode
 
     if args.checkpoint is not None and (args.method_preset or args.method_config):
         raise ValueError(f"--method-preset and --method-config configure a method to build; "
@@ -388,9 +389,9 @@ def cmd_run(args: argparse.Namespace) -> list[tuple[dict, Path]]:
     checkpoint is evaluated on every task, as Deng et al. and BiFold do.
     """
     from harness.evaluation import LOCK
-    from harness.locks import exclusive_lock
     from harness.methods.registry import get_method
-    from harness.paths import writable_directory
+    from harness.util.locks import exclusive_lock
+    from harness.util.paths import writable_directory
 
     method = get_method(args.method)
     _method_config(args)  # a bad preset or key is refused before any work
@@ -410,10 +411,10 @@ def cmd_run(args: argparse.Namespace) -> list[tuple[dict, Path]]:
 def _check_run_args(args: argparse.Namespace) -> None:
     """`harness run`'s counts, splits, seed and rate, refused in one line before its --out
     or any demonstration is made (each would otherwise fail later, under another name)."""
-    from harness.counts import require_at_most, require_positive, require_seed
     from harness.demos import MAX_DEMOS
     from harness.evaluation import MAX_EPISODES, validate_splits
-    from harness.tables import validate_rate
+    from harness.report.tables import validate_rate
+    from harness.util.counts import require_at_most, require_positive, require_seed
 
     require_positive(demos=args.demos, episodes=args.episodes)
     require_at_most(MAX_DEMOS, demos=args.demos)
@@ -513,7 +514,7 @@ def _interrupted_line(args: argparse.Namespace) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from harness.interrupts import (
+    from harness.util.interrupts import (
         close_progress_bars,
         exit_status,
         signals_raise,
@@ -524,7 +525,7 @@ def main(argv: list[str] | None = None) -> int:
     evaluated: list[tuple[dict, Path]] = []
     try:
         from harness.data import DatasetError
-        from harness.progress import progress_hidden
+        from harness.util.progress import progress_hidden
 
         with signals_raise(), progress_hidden(getattr(args, "no_progress", False)):
             if args.command == "list":
@@ -540,16 +541,16 @@ def main(argv: list[str] | None = None) -> int:
             elif args.command == "run":
                 evaluated = cmd_run(args)
             elif args.command == "table":
-                from harness.table_cli import cmd_table
+                from harness.report.table_cli import cmd_table
                 cmd_table(args)
             elif args.command == "chart":
-                from harness.charts import cmd_chart
+                from harness.report.charts import cmd_chart
                 cmd_chart(args)
             elif args.command in ("export-softgym", "import-softgym"):
                 from harness.compat.softgym.cli import run as run_softgym
                 run_softgym(args)
         sys.stdout.flush()
-    except KeyboardInterrupt as interrupt:  # Ctrl-C or SIGTERM (harness/interrupts.py)
+    except KeyboardInterrupt as interrupt:  # Ctrl-C or SIGTERM (harness/util/interrupts.py)
         stop_children()
         close_progress_bars()
         print(_interrupted_line(args), file=sys.stderr)

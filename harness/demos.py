@@ -26,7 +26,6 @@ from pathlib import Path
 from tqdm import tqdm
 
 from harness.camera import Camera
-from harness.counts import require_at_most, require_positive, require_seed
 from harness.data import (
     DatasetWriter,
     DemoDataset,
@@ -35,12 +34,13 @@ from harness.data import (
     dataset_path_for,
     software_versions,
 )
-from harness.episodes import RolloutResult, RolloutSpec
 from harness.executors import Executor, get_executor
-from harness.locks import exclusive_lock
-from harness.paths import writable_directory
-from harness.revisions import generator_revision_fields
+from harness.protocol.episodes import RolloutResult, RolloutSpec
+from harness.protocol.revisions import generator_revision_fields
 from harness.sim.config import get_preset
+from harness.util.counts import require_at_most, require_positive, require_seed
+from harness.util.locks import exclusive_lock
+from harness.util.paths import writable_directory
 from tasks import expand_tasks, get_task
 from tasks.plan import EpisodePlan
 
@@ -73,7 +73,7 @@ class DemoConfig:
 
     def parameters(self) -> dict:
         """The dataset's cache key: every input, and the revisions of the code that turns
-        them into bytes (the simulator's inside `sim_config`; harness/revisions.py)."""
+        them into bytes (the simulator's inside `sim_config`; harness/protocol/revisions.py)."""
         return {"demo_format": DEMO_FORMAT, "task": self.task,
                 "tasks": list(expand_tasks(self.task)), "split": "train",
                 "episodes": self.episodes, "seed": self.seed, "sim_preset": self.sim_preset,

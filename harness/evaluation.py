@@ -2,7 +2,7 @@
 
 Per split and episode: the oracle reference rollout (cached, shared by all methods), then
 the method's rollout, each in a fresh episode server whose method steps the policy in this
-process answers (`harness.episode_servers`); per step error against the reference;
+process answers (`harness.executors.episode_servers`); per step error against the reference;
 one appended JSON line per finished episode; an interrupted run resumes from the records.
 """
 
@@ -19,25 +19,25 @@ from pathlib import Path
 from tqdm import tqdm
 
 import harness
-from harness.atomic_files import atomic_write
 from harness.camera import Camera
-from harness.counts import require_at_most, require_positive, require_seed
-from harness.episodes import RolloutResult, RolloutSpec
 from harness.executors import Executor, get_executor
-from harness.jsonvalues import parameters_digest
-from harness.locks import exclusive_lock
 from harness.methods.base import Method, declared_subgoals
 from harness.methods.registry import get_method
-from harness.metrics import SUCCESS_THRESHOLD_M, mask_iou, mean_vertex_distance, summarise_split
-from harness.paths import writable_directory
-from harness.records import (
+from harness.protocol.episodes import RolloutResult, RolloutSpec
+from harness.protocol.metrics import (
+    SUCCESS_THRESHOLD_M,
+    mask_iou,
+    mean_vertex_distance,
+    summarise_split,
+)
+from harness.protocol.records import (
     RecordsError,
     append_record,
     read_records,
     repair_torn_tail,
     write_json_atomic,
 )
-from harness.references import (
+from harness.protocol.references import (
     Reference,
     load_reference,
     reference_from_rollout,
@@ -45,9 +45,14 @@ from harness.references import (
     reference_spec,
     save_reference,
 )
-from harness.revisions import generator_revision_fields
+from harness.protocol.revisions import generator_revision_fields
+from harness.protocol.timings import append_timing, summarise_timings
 from harness.sim.config import get_preset
-from harness.timings import append_timing, summarise_timings
+from harness.util.atomic_files import atomic_write
+from harness.util.counts import require_at_most, require_positive, require_seed
+from harness.util.jsonvalues import parameters_digest
+from harness.util.locks import exclusive_lock
+from harness.util.paths import writable_directory
 from tasks.plan import EpisodePlan
 from tasks.registry import PAPER_EPISODES_PER_SPLIT, TEST_SPLITS, get_task
 
@@ -453,7 +458,7 @@ def evaluate(config: EvalConfig, checked: bool = False) -> dict:
 def _run_episodes(config: EvalConfig, plans: list[EpisodePlan], todo: list[EpisodePlan],
                   records_path: Path, invocation: dict[str, float],
                   executor: Executor) -> None:
-    """Run `todo`, appending each episode's record (and its seconds, harness/timings.py);
+    """Run `todo`, appending each episode's record (and its seconds, harness/protocol/timings.py);
     `invocation` receives this call's wall seconds for references and for episodes.
 
     Episodes go in chunks of EPISODE_CHUNK, each chunk's references first: only one

@@ -3,7 +3,7 @@ training sample's) RGB and metric depth -> the network's RGB and height map.
 
 CLIPort's dataset and agent build their input with one function (`get_image`: colour and
 height maps); here the frames already come from the shared observation builder
-(`harness.demo_observations`, baselines/common/data.py), so both paths hold the same
+(`harness.protocol.demo_observations`, baselines/common/data.py), so both paths hold the same
 arrays, and this function turns them into tensors the same way for both. The camera looks
 straight down (harness/camera.py), so a point's depth along the optical axis is
 `eye_height - height`: the height above the table is exact, with no heightmap

@@ -4,9 +4,9 @@ skeleton.
 
 Torch-only: this package imports torch, numpy, safetensors, transformers (the text tower),
 the standard library and `harness.data`, `harness.types`, `harness.camera`, the
-observation builder (`harness.demo_observations`) and the Policy interface
+observation builder (`harness.protocol.demo_observations`) and the Policy interface
 (`harness.methods.base`), never the evaluation protocol
-(harness.evaluation, harness.episodes, harness.sim, harness.cli, tasks), so a method's
+(harness.evaluation, harness.protocol.episodes, harness.sim, harness.cli, tasks), so a method's
 training code cannot reach into what it is evaluated on. tests/baselines/common/
 test_imports.py keeps it so.
 

@@ -37,9 +37,9 @@ from typing import Any
 import torch
 from safetensors.torch import load_model, save_model
 
-from harness.atomic_files import new_file_mode, temporary_directory
 from harness.data.manifest import file_digest
-from harness.jsonvalues import canonical_json, jsonable
+from harness.util.atomic_files import new_file_mode, temporary_directory
+from harness.util.jsonvalues import canonical_json, jsonable
 
 __all__ = [
     "CONFIG_FILE",

@@ -1,6 +1,6 @@
 """Demonstrations as a torch `Dataset`: one sample per training step, evaluation's inputs.
 
-Every sample is built through `harness.demo_observations.demo_observation`, the function
+Every sample is built through `harness.protocol.demo_observations.demo_observation`, the function
 that gives the exact `Observation` evaluation gives at that step (DESIGN.md, "Learned
 methods"), so context and subgoal windows hold what a policy will see: the previous
 keyframes, oracle steps included, and the depth after each step.
@@ -46,7 +46,7 @@ from torch.utils.data import Dataset
 from baselines.common.augment import draw_transform, transform_images, transform_points
 from harness.camera import Camera
 from harness.data import DemoDataset, DemoEpisode
-from harness.demo_observations import demo_observation
+from harness.protocol.demo_observations import demo_observation
 
 if TYPE_CHECKING:
     from harness.types import Observation

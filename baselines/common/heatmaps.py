@@ -1,6 +1,6 @@
 """Pixel heatmaps: Gaussian training targets, (masked) argmax, soft-argmax, rotated crops.
 
-Pixel convention (the harness's, harness/sim/camera.py): a point is (u, v) = (column, row)
+Pixel convention (the harness's, harness/camera.py): a point is (u, v) = (column, row)
 in continuous pixel units from the top-left corner of the image, and the pixel at integer
 indices [row i, column j] covers [j, j+1) x [i, i+1) with its centre at (j + 0.5, i + 0.5).
 Every function here takes and returns points in that convention, so an argmax returns

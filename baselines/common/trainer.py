@@ -55,8 +55,8 @@ from baselines.common.checkpoint import (
     save_checkpoint,
 )
 from baselines.common.options import check_training_choices
-from harness.jsonvalues import differing_keys, jsonable, parameters_digest
-from harness.progress import progress_enabled
+from harness.util.jsonvalues import differing_keys, jsonable, parameters_digest
+from harness.util.progress import progress_enabled
 
 __all__ = ["LOG_COLUMNS", "TrainResult", "TrainerConfig", "TrainingError", "seed_everything",
            "to_device", "train"]
@@ -149,7 +149,7 @@ def _worker_init(worker_id: int) -> None:
     documented recipe), so augmentation inside workers is reproducible.
 
     A worker also ignores Ctrl-C and SIGTERM sent to the whole process group: the training
-    process handles them (harness/interrupts.py) and ends its workers, which also end when
+    process handles them (harness/util/interrupts.py) and ends its workers, which also end when
     it dies; a worker killed by the signal first made torch raise a RuntimeError over the
     interrupt's one line."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)

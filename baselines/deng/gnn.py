@@ -19,7 +19,7 @@ from torch_geometric.nn import MetaLayer
 from torch_geometric.utils import scatter
 
 from baselines.deng.graph import Graph
-from harness.atomic_files import atomic_write
+from harness.util.atomic_files import atomic_write
 
 NODE_INPUT = 3  # centred xyz
 EDGE_INPUT = 4  # dx, dy, dz, |d|

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from harness.data.reader import DemoDataset
-from harness.jsonvalues import parameters_digest
+from harness.util.jsonvalues import parameters_digest
 
 DIGEST_CHARS = 16
 

@@ -2,7 +2,7 @@
 
 `DemoStep` / `DemoEpisode` are the exchange type between whoever generates demonstrations
 (the oracle's rollouts, `harness.demos`) and whoever consumes them (trainers, the
-observation builder `harness.demo_observations`), so they check their arrays on
+observation builder `harness.protocol.demo_observations`), so they check their arrays on
 construction: a wrong dtype or shape is reported where it was made, not when a trainer
 trips over it hours later.
 

@@ -27,7 +27,7 @@ from harness.data.schema import (
     FORMAT_VERSION,
     episode_key,
 )
-from harness.jsonvalues import differing_keys, jsonable
+from harness.util.jsonvalues import differing_keys, jsonable
 
 
 def _one_line(exc: BaseException) -> str:

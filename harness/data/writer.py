@@ -33,7 +33,7 @@ from harness.data import zarr_store
 from harness.data.episode import FINAL_ARRAYS, STEP_ARRAYS, DemoEpisode
 from harness.data.manifest import WRITER_LOCK, build_manifest
 from harness.data.schema import EPISODES_GROUP, FORMAT, FORMAT_VERSION, episode_key
-from harness.jsonvalues import jsonable
+from harness.util.jsonvalues import jsonable
 
 # Images are chunked one step per chunk (a reader of one step decodes one frame); the
 # small per-step arrays are one chunk per episode.

@@ -2,7 +2,7 @@
 
 Two executors give the same bits (docs/ray.md):
 
-* `local`, the default: episode servers forked on this machine (`harness.episode_servers`,
+* `local`, the default: episode servers forked on this machine (`harness.executors.episode_servers`,
   `harness.sim.isolation`), the method's policy in this process. It needs no Ray.
 * `ray`: the same episode servers, each inside a Ray task on any node of a cluster; a
   batched method's policy in one Ray actor per GPU (or per node on CPU); training in one
@@ -19,7 +19,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any, Protocol
 
-from harness.episodes import RolloutResult, RolloutSpec
+from harness.protocol.episodes import RolloutResult, RolloutSpec
 
 EXECUTORS = ("local", "ray")
 DEFAULT_RAY_ADDRESS = "auto"  # the cluster that `ray start` runs on this machine
@@ -43,7 +43,7 @@ class Executor(Protocol):
                  checkpoint: str | None, config: dict, seed: int,
                  ) -> Iterator[tuple[int, RolloutResult]]:
         """`(index, result)` of evaluated episodes as they finish, as
-        `harness.episode_servers.run_episodes` gives them."""
+        `harness.executors.episode_servers.run_episodes` gives them."""
 
     def train(self, method: str, dataset: Path, config: dict[str, Any], out: Path, seed: int,
               device: str) -> None:

@@ -1,7 +1,7 @@
 """The default executor: every episode in a fresh process of this machine, no Ray.
 
 It is what the harness always did: `isolated_map` for the all-oracle rollouts, the episode
-servers of `harness.episode_servers` for evaluation, the shared trainer in this process.
+servers of `harness.executors.episode_servers` for evaluation, the shared trainer in this process.
 """
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from harness.episode_servers import run_episodes
-from harness.episodes import RolloutResult, RolloutSpec, rollout
+from harness.executors.episode_servers import run_episodes
+from harness.protocol.episodes import RolloutResult, RolloutSpec, rollout
 from harness.sim.isolation import isolated_map
 
 

@@ -23,10 +23,10 @@ import time
 import numpy as np
 import ray
 
-from harness.episode_servers import SharedPolicy, answer_one, serve_one
-from harness.episodes import MethodError, Reply, RolloutResult, RolloutSpec, rollout
+from harness.executors.episode_servers import SharedPolicy, answer_one, serve_one
 from harness.executors.ray_policy import PolicyPool
 from harness.methods.registry import get_method
+from harness.protocol.episodes import MethodError, Reply, RolloutResult, RolloutSpec, rollout
 from harness.sim.isolation import IsolatedProcessDied, run_isolated
 from harness.types import Observation
 
@@ -51,7 +51,7 @@ def isolated_rollout(spec: RolloutSpec) -> tuple[str, RolloutResult]:
 def play_episode(spec: RolloutSpec, how: str, pool: PolicyPool | None,
                  maker: tuple[str, str | None, dict, int]) -> tuple[str, RolloutResult]:
     """One evaluated episode; `maker` is (method, checkpoint, config, seed) as
-    `harness.episode_servers.run_episodes` takes them."""
+    `harness.executors.episode_servers.run_episodes` takes them."""
     node = _node()
     if how == PRIVILEGED:
         return node, serve_one(spec, None)

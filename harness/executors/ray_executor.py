@@ -27,7 +27,6 @@ import numpy as np
 import ray
 from tqdm import tqdm
 
-from harness.episodes import RolloutResult, RolloutSpec
 from harness.executors.ray_episodes import (
     BATCHED,
     MAX_RETRIES,
@@ -39,6 +38,7 @@ from harness.executors.ray_episodes import (
 from harness.executors.ray_policy import PolicyPool
 from harness.executors.ray_training import train_on_cluster
 from harness.methods.registry import get_method
+from harness.protocol.episodes import RolloutResult, RolloutSpec
 from harness.sim.isolation import IsolatedProcessDied
 
 

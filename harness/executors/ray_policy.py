@@ -2,7 +2,7 @@
 
 Why an actor: a learned policy costs an import, a checkpoint load and, on a GPU, a CUDA
 context; an actor pays them once and then answers the method steps of every episode
-server that asks it, as the evaluating process does locally (`harness.episode_servers`).
+server that asks it, as the evaluating process does locally (`harness.executors.episode_servers`).
 It batches the same way: once one observation waits, the others get `gather_s` seconds to
 join, then `Policy.act_batch` acts on all of them through `answer_batch`, the function
 the local path uses. A batched policy keeps no per-episode state, so which actor, and
@@ -28,13 +28,13 @@ import ray
 from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 
 from harness.camera import Camera
-from harness.episode_servers import SharedPolicy, answer_batch
-from harness.episodes import MethodError, Reply
+from harness.executors.episode_servers import SharedPolicy, answer_batch
 from harness.methods.base import Policy
 from harness.methods.registry import get_method
+from harness.protocol.episodes import MethodError, Reply
 from harness.types import Observation
 
-GATHER_S = 0.05  # as harness.episode_servers.run_episodes
+GATHER_S = 0.05  # as harness.executors.episode_servers.run_episodes
 
 
 @ray.remote(max_restarts=-1, max_task_retries=-1)  # a lost node: reloaded elsewhere

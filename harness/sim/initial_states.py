@@ -19,13 +19,13 @@ from typing import Protocol
 
 import numpy as np
 
-from harness.atomic_files import atomic_write
-from harness.cache_files import BadEntry, read_npz_entry
-from harness.jsonvalues import parameters_digest
 from harness.sim.config import SimConfig
 from harness.sim.garments import make_cloth_mesh
 from harness.sim.isolation import run_isolated
 from harness.sim.mesh import ClothMesh, placed
+from harness.util.atomic_files import atomic_write
+from harness.util.cache_files import BadEntry, read_npz_entry
+from harness.util.jsonvalues import parameters_digest
 
 CACHE_FORMAT = 1  # bump when the settling procedure changes meaning
 

@@ -1,6 +1,6 @@
 """Rendering helpers for the PyBullet backend: camera matrices, depth, cloth texture.
 
-Kept apart from the physics so the conversions between `harness.sim.camera.Camera` and
+Kept apart from the physics so the conversions between `harness.camera.Camera` and
 OpenGL-style matrices live in one place and can be tested on their own.
 """
 

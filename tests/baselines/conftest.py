@@ -23,7 +23,9 @@ from typing import Any
 import pytest
 
 # the evaluation protocol no learned method's code may import (baselines/common/__init__.py)
-FORBIDDEN = ("harness.evaluation", "harness.episodes", "harness.sim", "harness.cli", "tasks")
+FORBIDDEN = (
+    "harness.evaluation", "harness.protocol.episodes", "harness.sim", "harness.cli", "tasks",
+)
 ROOT = Path(__file__).resolve().parents[2]
 PROBE = """
 import importlib, json, sys

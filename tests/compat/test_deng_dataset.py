@@ -15,7 +15,7 @@ from harness.cli import main
 from harness.compat.softgym.conversions import depth_to_uint8
 from harness.compat.softgym.deng_dataset import export_deng, import_deng, write_deng_pickle
 from harness.data import DatasetWriter, DemoDataset, DemoEpisode, DemoStep
-from harness.safe_pickle import load as safe_load
+from harness.util.safe_pickle import load as safe_load
 from tasks import get_task
 
 H = W = 32

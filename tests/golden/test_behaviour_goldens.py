@@ -2,7 +2,7 @@
 
 Initial states, oracle references, demonstrations and run directories are cached under
 keys of their parameters and of two revisions of the code, SIM_BEHAVIOUR_REVISION
-(harness/sim/config.py) and DEMO_GENERATOR_REVISION (harness/revisions.py). A change of
+(harness/sim/config.py) and DEMO_GENERATOR_REVISION (harness/protocol/revisions.py). A change of
 the code that changes those bytes under the same key would let every old cache pass as
 the new code's. These tests fail then. A deliberate change bumps a revision, which changes
 every key it covers, and regenerates the goldens in the same commit:
@@ -27,13 +27,13 @@ from typing import Any
 import numpy as np
 import pytest
 
-import harness.revisions as revisions
+import harness.protocol.revisions as revisions
 import harness.sim.config as sim_config
 from harness.camera import Camera
 from harness.data import DemoDataset, software_versions
-from harness.episodes import RolloutSpec, rollout
-from harness.jsonvalues import parameters_digest
+from harness.protocol.episodes import RolloutSpec, rollout
 from harness.sim.isolation import run_isolated
+from harness.util.jsonvalues import parameters_digest
 from tasks import SPLITS, get_task, list_tasks
 
 GOLDENS = Path(__file__).with_name("behaviour_goldens.json")
@@ -145,8 +145,8 @@ def _check(what: str, got: str, pinned: str, goldens: dict) -> None:
         f"{what} changed its bytes (digest {got}, pinned {pinned}) under the same cache keys "
         f"({made_at()}), so caches made before would pass as this code's. If the change is "
         "meant, bump SIM_BEHAVIOUR_REVISION in harness/sim/config.py (the simulator) or "
-        "DEMO_GENERATOR_REVISION in harness/revisions.py (task plans, oracle, episode loop, "
-        f"dataset writer), then regenerate the goldens: {REGENERATE} (docs/simulator.md, "
+        "DEMO_GENERATOR_REVISION in harness/protocol/revisions.py (task plans, oracle, episode "
+        f"loop, dataset writer), then regenerate the goldens: {REGENERATE} (docs/simulator.md, "
         f"'Changing behaviour'). Goldens made with {goldens['versions']}, this run has "
         f"{_versions()}.", pytrace=False)
 

@@ -9,8 +9,8 @@ import sys
 
 import pytest
 
-from harness.action_checks import check_action
 from harness.camera import Camera
+from harness.protocol.action_checks import check_action
 from harness.types import Action, PixelPickPlace
 
 CAMERA = Camera(width=224, height=224)

@@ -1,4 +1,4 @@
-"""harness/atomic_files.py: whole files, and the umask's mode for every one of them."""
+"""harness/util/atomic_files.py: whole files, and the umask's mode for every one of them."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from harness.atomic_files import atomic_write, new_file_mode, temporary_directory
+from harness.util.atomic_files import atomic_write, new_file_mode, temporary_directory
 
 
 @contextlib.contextmanager

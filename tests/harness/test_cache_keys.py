@@ -10,13 +10,13 @@ from pathlib import Path
 
 import pytest
 
-import harness.revisions as revisions
+import harness.protocol.revisions as revisions
 import harness.sim.config as sim_config
 from harness.camera import Camera
 from harness.demos import DemoConfig
-from harness.episodes import RolloutSpec
 from harness.evaluation import EvalConfig
-from harness.references import reference_key
+from harness.protocol.episodes import RolloutSpec
+from harness.protocol.references import reference_key
 from harness.sim.initial_states import InitialStateSpec, cache_key
 from tasks import get_task
 

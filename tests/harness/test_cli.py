@@ -75,7 +75,7 @@ def test_killed_run_resumes_without_redoing_episodes(tmp_path, shared_cache):
     fresh = tmp_path / "uninterrupted"
     assert _harness(*_eval_cmd(fresh, shared_cache)).returncode == 0
     assert (out / "summary.json").read_text() == (fresh / "summary.json").read_text()
-    # seconds live apart from the numbers (harness/timings.py): one line per episode run
+    # seconds live apart from the numbers (harness/protocol/timings.py): one line per episode run
     timings = json.loads((fresh / "timings.json").read_text())
     assert timings["episodes_timed"] == 3 and timings["episode_seconds_total"] > 0
     assert timings["act_calls"] == 0  # the privileged oracle acts inside its servers

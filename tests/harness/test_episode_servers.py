@@ -33,10 +33,10 @@ def test_results_do_not_depend_on_workers_or_batching(tmp_path, shared_cache, pl
 
 import numpy as np  # noqa: E402
 
-from harness.episode_servers import run_episodes  # noqa: E402
-from harness.episodes import RolloutSpec  # noqa: E402
+from harness.executors.episode_servers import run_episodes  # noqa: E402
 from harness.methods.base import Method, Policy  # noqa: E402
 from harness.methods.registry import register_method  # noqa: E402
+from harness.protocol.episodes import RolloutSpec  # noqa: E402
 from harness.types import Action, Observation  # noqa: E402
 from tasks import get_task  # noqa: E402
 

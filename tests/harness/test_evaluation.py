@@ -9,7 +9,7 @@ import pytest
 
 from harness.cli import main
 from harness.evaluation import EvalConfig, evaluate
-from harness.records import append_record
+from harness.protocol.records import append_record
 from tasks import list_tasks
 
 SPLITS = ("si", "usi", "ut")

@@ -11,7 +11,7 @@ import time
 import pytest
 
 from harness.data import DemoDataset
-from harness.locks import LockHeld, exclusive_lock
+from harness.util.locks import LockHeld, exclusive_lock
 
 
 def test_second_eval_into_a_busy_out_is_refused_naming_the_holder(tmp_path, shared_cache,
@@ -46,7 +46,8 @@ def test_second_eval_into_a_busy_out_is_refused_naming_the_holder(tmp_path, shar
 def test_a_killed_holder_does_not_block(tmp_path):
     path = tmp_path / "out" / ".lock"
     holder = subprocess.Popen([sys.executable, "-c", (
-        "import sys, time; from pathlib import Path; from harness.locks import exclusive_lock\n"
+        "import sys, time; from pathlib import Path\n"
+        "from harness.util.locks import exclusive_lock\n"
         f"with exclusive_lock(Path({str(path)!r}), 'x'):\n"
         "    print('held', flush=True); time.sleep(60)")], stdout=subprocess.PIPE, text=True)
     assert holder.stdout.readline().strip() == "held"

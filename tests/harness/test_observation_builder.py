@@ -14,10 +14,10 @@ import pytest
 
 from harness.camera import Camera
 from harness.data import DemoDataset
-from harness.demo_observations import demo_observation, recorded_oracle_observations
 from harness.demos import DemoConfig, generate_demos
-from harness.episodes import RolloutSpec, rollout
-from harness.references import load_reference, reference_from_rollout, save_reference
+from harness.protocol.demo_observations import demo_observation, recorded_oracle_observations
+from harness.protocol.episodes import RolloutSpec, rollout
+from harness.protocol.references import load_reference, reference_from_rollout, save_reference
 from harness.sim.isolation import run_isolated
 from harness.types import Observation
 from tasks import expand_tasks, get_task
@@ -96,7 +96,7 @@ def test_builder_refuses_a_bad_step_or_window(shared_cache):
 
 
 def test_evaluation_and_the_builder_share_one_function():
-    import harness.episodes
-    import harness.observations
+    import harness.protocol.episodes
+    import harness.protocol.observations
 
-    assert harness.episodes.observation_at is harness.observations.observation_at
+    assert harness.protocol.episodes.observation_at is harness.protocol.observations.observation_at

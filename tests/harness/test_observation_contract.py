@@ -8,12 +8,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harness.actions import pixel_to_surface
 from harness.camera import Camera
 from harness.evaluation import EvalConfig, _spec, evaluate
 from harness.methods.base import Method, Policy
 from harness.methods.registry import register_method
-from harness.references import load_reference, reference_path, reference_spec
+from harness.protocol.actions import pixel_to_surface
+from harness.protocol.references import load_reference, reference_path, reference_spec
 from harness.types import Action, Observation
 from tasks import get_task
 

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from harness.charts import bar_chart, chart_cells
 from harness.cli import main
-from harness.pictures import (
+from harness.report.charts import bar_chart, chart_cells
+from harness.report.pictures import (
     ACTED_COLOUR,
     CAPTION_HEIGHT,
     GAP,
@@ -26,7 +26,7 @@ from harness.pictures import (
     save_picture,
     strip_image,
 )
-from harness.render_rollout import RenderRequest, checked_heatmaps, render_episode
+from harness.report.render_rollout import RenderRequest, checked_heatmaps, render_episode
 from tasks import get_task
 
 REPO = Path(__file__).resolve().parents[2]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harness.metrics import mask_iou, summarise_split
+from harness.protocol.metrics import mask_iou, summarise_split
 
 
 def _step(method: bool, success: bool, iou: float | None = 0.9) -> dict:

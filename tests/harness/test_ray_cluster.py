@@ -161,7 +161,7 @@ def _assert_matches(out: Path, local: Path) -> None:
 
 def _contents(path: Path) -> list[str]:
     """The records, digests left out: each chains to the line before it, in finishing
-    order (harness/records.py), so only the content is order-free."""
+    order (harness/protocol/records.py), so only the content is order-free."""
     return sorted(json.dumps({k: v for k, v in json.loads(line).items() if k != "digest"},
                              sort_keys=True) for line in path.read_text().splitlines())
 

@@ -52,7 +52,7 @@ def _eval(method: str, out: Path, cache: Path, *extra: str) -> int:
 
 def _sorted_lines(path: Path) -> list[str]:
     """The records, digests left out: lines come in finishing order and each digest chains
-    to the line before it (harness/records.py), so only the content is order-free."""
+    to the line before it (harness/protocol/records.py), so only the content is order-free."""
     return sorted(json.dumps({k: v for k, v in json.loads(line).items() if k != "digest"},
                              sort_keys=True) for line in path.read_text().splitlines())
 

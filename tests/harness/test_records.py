@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness import chain_records
 from harness.cli import main
 from harness.evaluation import EvalConfig, evaluate
-from harness.metrics import mean_vertex_distance, summarise_split
-from harness.records import (
+from harness.protocol import chain_records
+from harness.protocol.metrics import mean_vertex_distance, summarise_split
+from harness.protocol.records import (
     RecordsError,
     append_record,
     read_records,
@@ -98,7 +98,7 @@ def test_resume_from_a_torn_tail_is_byte_identical(tmp_path, shared_cache):
 
 
 def _sha256(previous: str, record: dict) -> str:
-    """The digest as harness/records.py documents it, written out again here."""
+    """The digest as harness/protocol/records.py documents it, written out again here."""
     body = json.dumps({k: v for k, v in record.items() if k != "digest"}, sort_keys=True)
     return hashlib.sha256((previous + body).encode()).hexdigest()
 
@@ -172,7 +172,7 @@ def test_unchained_records_are_refused_naming_the_migration(tmp_path, capsys):
     chained = path.read_bytes()
     path.write_bytes(b"".join(_edit_out_digest(line) for line in chained.splitlines(True)))
     message = (f"{path} line 1 has no digest (written before records carried them); add "
-               f"them with `python -m harness.chain_records {path}`, or delete the run")
+               f"them with `python -m harness.protocol.chain_records {path}`, or delete the run")
     with pytest.raises(RecordsError) as err:
         read_records(path)
     assert str(err.value) == message

@@ -9,7 +9,7 @@ import pickle
 import numpy as np
 import pytest
 
-from harness.safe_pickle import PickleRefused, load, loads
+from harness.util.safe_pickle import PickleRefused, load, loads
 
 
 class _Payload:

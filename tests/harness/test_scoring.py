@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from harness.episodes import RolloutResult, StepOutcome
 from harness.evaluation import score_episode
-from harness.metrics import summarise_split
-from harness.references import Reference
+from harness.protocol.episodes import RolloutResult, StepOutcome
+from harness.protocol.metrics import summarise_split
+from harness.protocol.references import Reference
 from tasks import get_task
 
 

@@ -1,7 +1,7 @@
 """`harness table`: Table I / IV from hand-made summary.json and records.jsonl files.
 
 No simulator: every run here is written by `_run` from step flags, summarised with the
-metric's own harness.metrics.summarise_split, as harness.evaluation.summarise does.
+metric's own harness.protocol.metrics.summarise_split, as harness.evaluation.summarise does.
 """
 
 from __future__ import annotations
@@ -17,10 +17,10 @@ from pathlib import Path
 import pytest
 
 from harness.cli import main
-from harness.intervals import Outcome, bootstrap_interval, paired_difference, wilson_interval
-from harness.metrics import summarise_split
-from harness.records import append_record
-from harness.table_render import Cell, Column, Row, RowGroup, Table, emphasise, render_latex
+from harness.protocol.metrics import summarise_split
+from harness.protocol.records import append_record
+from harness.report.intervals import Outcome, bootstrap_interval, paired_difference, wilson_interval
+from harness.report.table_render import Cell, Column, Row, RowGroup, Table, emphasise, render_latex
 
 REPO = Path(__file__).resolve().parents[2]
 TASKS = ("corner", "triangle", "half", "tshirt", "trousers")
@@ -243,7 +243,7 @@ def test_provenance_says_which_runs(tmp_path: Path, capsys) -> None:
 def test_runs_of_two_physics_are_told_apart(tmp_path: Path, capsys) -> None:
     """The same preset name before and after a physics change (docs/simulator.md): the
     footnotes name each physics digest, and a paired difference across them is refused."""
-    from harness.jsonvalues import parameters_digest
+    from harness.util.jsonvalues import parameters_digest
 
     new, old = {"glitch_spread": True, "timestep": 0.002}, {"timestep": 0.002}
     _run(tmp_path, "bifold", "corner", {"si": _episodes(9, 10)}, demos=100, sim_config=old)

@@ -1,11 +1,11 @@
-"""harness/timings.py: a training's sittings add up, so reusing a finished checkpoint never
+"""harness/protocol/timings.py: a training's sittings add up, so reusing a finished checkpoint never
 overwrites how long the training took."""
 
 from __future__ import annotations
 
 import json
 
-from harness.timings import TRAINING_TIMING, record_training_sitting
+from harness.protocol.timings import TRAINING_TIMING, record_training_sitting
 
 
 def test_sittings_add_up_and_an_old_single_figure_is_kept_as_the_first(tmp_path):

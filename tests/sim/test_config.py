@@ -62,8 +62,8 @@ def test_preset_keys_are_pinned(monkeypatch):
     below). They are the keys of the first simulator revision; a later revision changes
     them all (tests/harness/test_cache_keys.py)."""
     import harness.sim.config as sim_config
-    from harness.jsonvalues import parameters_digest
     from harness.sim.config import get_preset
+    from harness.util.jsonvalues import parameters_digest
 
     monkeypatch.setattr(sim_config, "SIM_BEHAVIOUR_REVISION", sim_config.FIRST_SIM_REVISION)
 

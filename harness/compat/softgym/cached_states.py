@@ -27,10 +27,10 @@ from typing import Any
 import numpy as np
 
 from harness.compat.softgym.conversions import PARTICLE_RADIUS, particles_to_world
-from harness.safe_pickle import load as safe_load
 from harness.sim.config import SimConfig
 from harness.sim.garments import grid_mesh
 from harness.sim.mesh import ClothMesh
+from harness.util.safe_pickle import load as safe_load
 
 
 @dataclass(frozen=True)

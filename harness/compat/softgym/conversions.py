@@ -16,7 +16,7 @@ SoftGym"); every other module of `harness.compat.softgym` converts through these
 * Pixels. Both sides write a pixel as (u, v) = (column, row) from the top-left, and their
   `get_pixel_coord_from_world` projects exactly as `harness.camera.Camera.world_to_pixel`.
   Deng et al.'s `get_world_coord_from_pixel` reads the depth image transposed,
-  `depth[round(u), round(v)]`; the harness reads `depth[v, u]` (harness/actions.py).
+  `depth[round(u), round(v)]`; the harness reads `depth[v, u]` (harness/protocol/actions.py).
   `softgym_depth_at` reproduces theirs, `harness_depth_at` is ours.
 * Depth files. Deng's datasets store depth as uint8 `depth * 255` (truncated): metres along
   the optical axis in steps of 1/255 m, the ground at 255 from a 1 m camera.
@@ -130,7 +130,8 @@ def softgym_depth_at(depth: np.ndarray, pixel: np.ndarray) -> float:
 
 
 def harness_depth_at(depth: np.ndarray, pixel: np.ndarray) -> float:
-    """The harness's depth reading at `pixel`: `depth[v, u]`, as harness/actions.py reads."""
+    """The harness's depth reading at `pixel`: `depth[v, u]`, as harness/protocol/actions.py
+    reads."""
     h, w = depth.shape
     u = int(np.clip(pixel[0], 0, w - 1e-6))
     v = int(np.clip(pixel[1], 0, h - 1e-6))

@@ -15,9 +15,9 @@ without them, each sample is an episode of its own whose final frame is unknown 
 frame is repeated, and the episode's `cloth` says so). Their format holds no particle
 positions, masks, world points or task names: the import derives the mask from the depth
 as their loader does, the world points through the camera and depth as the harness does
-(harness/actions.py), and stores no vertices.
+(harness/protocol/actions.py), and stores no vertices.
 
-The pickle is read with harness/safe_pickle.py, which admits only NumPy arrays, dtypes and
+The pickle is read with harness/util/safe_pickle.py, which admits only NumPy arrays, dtypes and
 built-in containers: a crafted file is refused before any of its code runs.
 
 The pickle is written with protocol 4 (their Python 3.6 reads at most 4) and arrays
@@ -34,7 +34,6 @@ from typing import Any
 
 import numpy as np
 
-from harness.actions import pixel_to_surface
 from harness.camera import Camera
 from harness.compat.softgym.conversions import (
     depth_from_uint8,
@@ -43,7 +42,8 @@ from harness.compat.softgym.conversions import (
 )
 from harness.data import DatasetWriter, DemoDataset, DemoEpisode, DemoStep, software_versions
 from harness.data.episode import ARMS
-from harness.safe_pickle import load as safe_load
+from harness.protocol.actions import pixel_to_surface
+from harness.util.safe_pickle import load as safe_load
 
 KEYS = ("depth", "pick", "place", "instruction", "success")
 DONE = np.array([0, 0])

@@ -9,7 +9,7 @@ torch = pytest.importorskip("torch")
 
 from baselines.common.data import DemoTorchDataset, validation_episodes  # noqa: E402
 from harness.data import DatasetWriter, DemoDataset, DemoEpisode, DemoStep  # noqa: E402
-from harness.demo_observations import demo_observation  # noqa: E402
+from harness.protocol.demo_observations import demo_observation  # noqa: E402
 
 H = W = 32
 MARK = (20.5, 16.5)  # a pixel centre: column 20, row 16

@@ -1,5 +1,5 @@
 """baselines.common stays off the evaluation protocol: it may import harness.types and
-harness.data, never harness.evaluation, harness.episodes, harness.sim, harness.cli or tasks
+harness.data, never harness.evaluation, harness.protocol.episodes, harness.sim, harness.cli or tasks
 (DESIGN.md, "Learned methods"). Each module is imported in a fresh interpreter, so what
 another test imported cannot hide (or fake) a violation (tests/baselines/conftest.py)."""
 

@@ -22,7 +22,7 @@ from baselines.common.trainer import (  # noqa: E402
     seed_everything,
     train,
 )
-from harness.progress import progress_hidden  # noqa: E402
+from harness.util.progress import progress_hidden  # noqa: E402
 
 CONFIG = TrainerConfig(epochs=2, batch_size=8, lr=1e-2, seed=3, device="cpu", log_every=2,
                        progress=False)

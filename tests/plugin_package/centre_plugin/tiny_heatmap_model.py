@@ -15,9 +15,9 @@ from baselines.common.data import DemoTorchDataset
 from baselines.common.heatmaps import argmax_pixels, gaussian_targets
 from baselines.common.trainer import TrainerConfig, seed_everything, train
 from centre_plugin.tiny_heatmap import TinyHeatmapConfig
-from harness.jsonvalues import parameters_digest
 from harness.methods.base import Policy
 from harness.types import Action, Observation
+from harness.util.jsonvalues import parameters_digest
 
 RIGHT = 1  # the acting arm's row in the dataset's per-arm labels ("left", "right")
 

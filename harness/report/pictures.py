@@ -1,6 +1,6 @@
 """Drawing the pictures of one episode: panels, arrows, captions, a PNG strip or a GIF.
 
-Pure drawing (PIL, no simulator): `harness.render_rollout` runs the episode and its oracle
+Pure drawing (PIL, no simulator): `harness.report.render_rollout` runs the episode and its oracle
 reference and fills an `EpisodePicture`; this module only lays it out, so the layout can be
 tested on synthetic frames in milliseconds.
 

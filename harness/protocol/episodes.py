@@ -8,7 +8,7 @@ bit. The oracle reference of an episode is the same function with method "oracle
 Two ways to run it, with the same loop and so the same bits:
 
 * `rollout(spec)`: everything in one process, the method's policy built there too;
-* `serve_episode(conn, spec)`: an episode server (`harness.episode_servers`). The server
+* `serve_episode(conn, spec)`: an episode server (`harness.executors.episode_servers`). The server
   owns the simulator and performs the oracle's steps itself, so privileged data never
   leaves it; for each method step it sends the observation to the parent, where the policy
   lives (loaded once, acting on many episodes at once), and executes the action it gets
@@ -24,13 +24,13 @@ from multiprocessing.connection import Connection
 
 import numpy as np
 
-from harness.action_checks import Refusal, check_action
-from harness.actions import action_to_moves
 from harness.camera import Camera
 from harness.methods.base import Method, Policy
 from harness.methods.oracle import OraclePolicy
 from harness.methods.registry import get_method
-from harness.observations import observation_at
+from harness.protocol.action_checks import Refusal, check_action
+from harness.protocol.actions import action_to_moves
+from harness.protocol.observations import observation_at
 from harness.sim.config import get_preset
 from harness.sim.errors import SimulationDiverged
 from harness.sim.protocol import ClothSim, PickPlaceParams, RenderedFrame
@@ -106,7 +106,7 @@ class RolloutResult:
     diverged: str | None = None  # the divergence message, when the simulation blew up
     diverged_at_step: int | None = None
     method_error: MethodError | None = None  # the episode stopped at the method's exception
-    # measured by the episode servers' parent (harness/timings.py): wall seconds of the
+    # measured by the episode servers' parent (harness/protocol/timings.py): wall seconds of the
     # episode, and the seconds of each act it answered (per observation of a batch)
     episode_seconds: float | None = None
     act_seconds: list[float] = field(default_factory=list)
@@ -118,7 +118,7 @@ class RolloutResult:
 
 def make_policy(method: Method, spec: RolloutSpec) -> Policy:
     """The episode's policy: loaded from its checkpoint, or built from its config (the
-    rollout pictures of harness/render_rollout.py build theirs the same way)."""
+    rollout pictures of harness/report/render_rollout.py build theirs the same way)."""
     if spec.checkpoint is not None:
         return method.load(spec.checkpoint, seed=spec.plan.seed)
     return method.build(spec.method_config, seed=spec.plan.seed)

@@ -1,7 +1,7 @@
 """The one function that builds a step's `Observation`, shared by evaluation and training.
 
-It lives apart from `harness.episodes` (the episode loop, which imports the simulator and
-the method registry) so that the demonstration-side builder, `harness.demo_observations`,
+It lives apart from `harness.protocol.episodes` (the episode loop, which imports the simulator and
+the method registry) so that the demonstration-side builder, `harness.protocol.demo_observations`,
 and the learners' datasets can build observations without loading the protocol. The
 episode loop imports it from here, so both sides run the same lines (DESIGN.md: "One
 function turns a demonstration step into the exact `Observation` evaluation gives").

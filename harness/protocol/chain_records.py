@@ -1,6 +1,6 @@
-"""Add the digest chain (harness/records.py) to records.jsonl files written without it.
+"""Add the digest chain (harness/protocol/records.py) to records.jsonl files written without it.
 
-    python -m harness.chain_records runs/x/records.jsonl [more records.jsonl ...]
+    python -m harness.protocol.chain_records runs/x/records.jsonl [more records.jsonl ...]
 
 Each record is rewritten in the writer's own form (`json.dumps(..., sort_keys=True)`) with
 its `digest` added and nothing else changed, so its run's summary.json stays the one its
@@ -18,8 +18,7 @@ import os
 import sys
 from pathlib import Path
 
-from harness.atomic_files import atomic_write
-from harness.records import (
+from harness.protocol.records import (
     CHAIN_SEED,
     DIGEST,
     RecordsError,
@@ -27,6 +26,7 @@ from harness.records import (
     record_digest,
     verify_chain,
 )
+from harness.util.atomic_files import atomic_write
 
 
 def chain_file(path: Path) -> int:
@@ -57,7 +57,7 @@ def chain_file(path: Path) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
-        prog="python -m harness.chain_records",
+        prog="python -m harness.protocol.chain_records",
         description="Add the digest chain to records.jsonl files written without it.")
     parser.add_argument("files", nargs="+", type=Path, metavar="RECORDS_JSONL")
     args = parser.parse_args(argv)

@@ -8,8 +8,8 @@ would be reused as this code's. Two revisions cover the code:
 - `DEMO_GENERATOR_REVISION` (here): what runs on top of it, the same for the oracle
   references of evaluation and the demonstrations of training: the task plans (tasks/),
   the oracle's actions (harness/methods/oracle.py), the episode loop and its pixel-to-world
-  lifting (harness/episodes.py, harness/actions.py, harness/camera.py) and the dataset
-  writer (harness/demos.py, harness/data/).
+  lifting (harness/protocol/episodes.py, harness/protocol/actions.py, harness/camera.py) and
+  the dataset writer (harness/demos.py, harness/data/).
 
 Bump one in the change that makes its code compute other bytes; tests/golden/ fails until
 then, and until its goldens are regenerated (docs/simulator.md, "Changing behaviour").

@@ -1,7 +1,7 @@
 """A demonstration step as the exact `Observation` evaluation would give at that step.
 
-Training and acting both go through `harness.observations.observation_at`, the function the
-episode loop (`harness.episodes.run_episode`) builds every observation with: here it gets
+Training and acting both go through `harness.protocol.observations.observation_at`, the function the
+episode loop (`harness.protocol.episodes.run_episode`) builds every observation with: here it gets
 the demonstration's recorded frames in the same roles, so a model trains on the inputs it
 will be given (DESIGN.md, "Learned methods"):
 
@@ -10,7 +10,7 @@ will be given (DESIGN.md, "Learned methods"):
                included, the last `context_frames` of them, oldest first
     subgoals   for a method that declares them (`Method.subgoal_frames`), the depth
                after each step of the episode (step k+1's frame, then the final frame):
-               what evaluation's oracle reference gives (`harness.references`), since a
+               what evaluation's oracle reference gives (`harness.protocol.references`), since a
                training demonstration is the oracle's own rollout; otherwise none
     privileged None (a learner never sees simulator truth)
 
@@ -26,11 +26,11 @@ import numpy as np
 
 from harness.camera import Camera
 from harness.data.episode import DemoEpisode
-from harness.observations import observation_at
+from harness.protocol.observations import observation_at
 from harness.types import Keyframe, Observation
 
 if TYPE_CHECKING:
-    from harness.episodes import RolloutSpec
+    from harness.protocol.episodes import RolloutSpec
 
 
 @dataclass(frozen=True)
@@ -90,8 +90,8 @@ def recorded_oracle_observations(spec: RolloutSpec) -> list[Observation]:
     decides who acts and whether the observation carries `privileged`, which a learner
     never gets (the builder gives None).
     """
-    from harness.episodes import run_episode
     from harness.methods.oracle import OraclePolicy
+    from harness.protocol.episodes import run_episode
 
     every_step = replace(spec.plan, steps=tuple(replace(s, method_acts=True)
                                                 for s in spec.plan.steps))

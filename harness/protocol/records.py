@@ -18,7 +18,8 @@ some line disagree with its digest, and reading refuses it. This guards against 
 (a hand edit, a merge, a copy from another file), not against someone who means to forge:
 anyone can recompute the chain. It cannot show records cut off the end of the file either;
 a resumed run simply runs those episodes again. Files written before records carried
-digests are chained once with `python -m harness.chain_records FILE` (harness/chain_records.py).
+digests are chained once with `python -m harness.protocol.chain_records FILE`
+(harness/protocol/chain_records.py).
 """
 
 from __future__ import annotations
@@ -29,14 +30,14 @@ import os
 from pathlib import Path
 from typing import Any
 
-from harness.atomic_files import atomic_write
+from harness.util.atomic_files import atomic_write
 
 # What `summarise` reads from a record and from each of its steps.
 RECORD_KEYS = {"split": str, "episode": int, "status": str, "steps": list}
 STEP_KEYS = {"method_acts": bool, "success": bool}
 DIGEST = "digest"
 CHAIN_SEED = "0" * 64  # the "previous digest" of a file's first record
-CHAIN_COMMAND = "python -m harness.chain_records"
+CHAIN_COMMAND = "python -m harness.protocol.chain_records"
 _TAIL_BLOCK = 1 << 16
 
 

@@ -1,6 +1,6 @@
 """One table model and its LaTeX, Markdown and CSV renderers.
 
-A layout (harness.tables: Table I, Table IV; later the bimanual tables) builds a `Table`
+A layout (harness.report.tables: Table I, Table IV; later the bimanual tables) builds a `Table`
 and knows nothing of output formats; a renderer knows nothing of splits, tasks or rates.
 Columns are paths of header labels (("Corner", "100"), or ("published, SoftGym",
 "Corner", "100")): adjacent columns that share a prefix share a spanning header, so a

@@ -31,10 +31,10 @@ from multiprocessing.connection import Connection, wait
 
 import numpy as np
 
-from harness.action_checks import check_action
-from harness.episodes import MethodError, Reply, RolloutResult, RolloutSpec, serve_episode
 from harness.methods.base import Method, Policy
 from harness.methods.registry import get_method
+from harness.protocol.action_checks import check_action
+from harness.protocol.episodes import MethodError, Reply, RolloutResult, RolloutSpec, serve_episode
 from harness.sim.isolation import (
     IsolatedProcessDied,
     ParentPipe,

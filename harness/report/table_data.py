@@ -4,14 +4,14 @@ One cell is one (method, task, split, demonstrations) of one run's summary.json.
 number of demonstrations comes from `summary["training"]["demos_per_task"]`
 (harness.evaluation records it from the checkpoint's training.json). Scripted methods
 (oracle, noop, random, ...) have `training` None: they learn nothing, so their cell has
-`demos` None and a layout shows it under every demonstration count (harness.tables).
+`demos` None and a layout shows it under every demonstration count (harness.report.tables).
 
 A cell keeps where it came from (the run directory, its episode seeds, episode count and
 simulator preset), so a table can say which runs every number rests on, and optionally
 the per-episode outcomes of records.jsonl, which the bootstrap and the paired comparison
-resample (harness.intervals). It also keeps what makes its number no model's measure: the
+resample (harness.report.intervals). It also keeps what makes its number no model's measure: the
 split's method-error and diverged episode counts, and whether the run was untrained (a
-learned method evaluated without a checkpoint); harness.tables marks those cells and
+learned method evaluated without a checkpoint); harness.report.tables marks those cells and
 ranks none of them. An untrained run is a learned run on 0 demonstrations, so it gets a
 column of its own and never stands in for a scripted method or a trained run.
 """
@@ -24,13 +24,13 @@ from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 
-from harness.intervals import Outcome
-from harness.jsonvalues import parameters_digest
-from harness.records import read_records
+from harness.protocol.records import read_records
+from harness.report.intervals import Outcome
+from harness.util.jsonvalues import parameters_digest
 
 SUMMARY = "summary.json"  # harness.evaluation.SUMMARY, without importing the simulator
 RECORDS = "records.jsonl"  # harness.evaluation.RECORDS
-# what each rate counts as a trial (harness.metrics.summarise_split)
+# what each rate counts as a trial (harness.protocol.metrics.summarise_split)
 RATE_TRIALS = {"success_rate": "steps", "method_step_success_rate": "method_steps",
                "episode_success_rate": "scored_episodes"}
 EpisodeKey = tuple[str, int]  # (split, episode seed): the same seed is the same episode
@@ -58,7 +58,7 @@ class MeasuredCell:
     physics: str | None = None
     outcomes: dict[EpisodeKey, Outcome] | None = None  # None: records not read or unusable
     outcomes_note: str | None = None  # why outcomes is None, when records were asked for
-    # the split's counts (harness.evaluation `_split_summary`, harness.metrics); 0 for a
+    # the split's counts (harness.evaluation `_split_summary`, harness.protocol.metrics); 0 for a
     # summary written before they were counted
     method_error_episodes: int = 0
     diverged_episodes: int = 0
@@ -94,7 +94,7 @@ def episode_outcomes(records: Iterable[dict], split: str, rate: str) -> dict[Epi
     """Per scored episode of `split`, its successes and trials under `rate`.
 
     The first record of an episode wins and episodes whose oracle reference diverged are
-    not scored, exactly as harness.evaluation.summarise and harness.metrics do."""
+    not scored, exactly as harness.evaluation.summarise and harness.protocol.metrics do."""
     first: dict[tuple[str, int], dict] = {}
     for record in records:
         first.setdefault((record["split"], record["episode"]), record)
@@ -197,7 +197,7 @@ def load_cells(paths: Sequence[Path], rate: str, with_outcomes: bool = False
     for path in find_summaries(paths):
         summary = load_summary(path)
         # read even when no interval needs them: reading checks their digest chain
-        # (harness/records.py), so a run whose records were edited is refused, not shown
+        # (harness/protocol/records.py), so a run whose records were edited is refused, not shown
         records = read_records(path.parent / RECORDS)
         for cell in summary_cells(summary, path.parent, rate,
                                   records if with_outcomes else None):

@@ -3,15 +3,15 @@
 Why a module of its own: a picture needs three things the evaluation also computes, and
 takes them from the same code so that the picture shows what `harness eval` scores:
 
-* the oracle reference of the episode (`harness.references.reference_from_rollout`), run
+* the oracle reference of the episode (`harness.protocol.references.reference_from_rollout`), run
   here with its frames because the cached reference keeps no actions, and the oracle's
   pick and place of every step are drawn;
-* the method's rollout (`harness.episodes`), with the reference's subgoals and the
+* the method's rollout (`harness.protocol.episodes`), with the reference's subgoals and the
   method's context frames, as in `harness.evaluation`;
 * per step the error and success (`harness.evaluation.score_episode`).
 
 Heatmaps come only through the optional `Policy.last_heatmaps` hook: the harness never
-imports a method's internals. Drawing is `harness.pictures`.
+imports a method's internals. Drawing is `harness.report.pictures`.
 """
 
 from __future__ import annotations
@@ -22,9 +22,12 @@ from typing import Any
 
 import numpy as np
 
-from harness.action_checks import check_action
 from harness.camera import Camera
-from harness.episodes import (
+from harness.evaluation import score_episode
+from harness.methods.base import Method, Policy, declared_subgoals
+from harness.methods.registry import get_method
+from harness.protocol.action_checks import check_action
+from harness.protocol.episodes import (
     MethodError,
     Reply,
     RolloutResult,
@@ -34,12 +37,15 @@ from harness.episodes import (
     rollout,
     run_episode,
 )
-from harness.evaluation import score_episode
-from harness.methods.base import Method, Policy, declared_subgoals
-from harness.methods.registry import get_method
-from harness.metrics import SUCCESS_THRESHOLD_M
-from harness.pictures import Arrow, EpisodePicture, StepPicture, save_picture, validate_format
-from harness.references import reference_from_rollout
+from harness.protocol.metrics import SUCCESS_THRESHOLD_M
+from harness.protocol.references import reference_from_rollout
+from harness.report.pictures import (
+    Arrow,
+    EpisodePicture,
+    StepPicture,
+    save_picture,
+    validate_format,
+)
 from harness.sim.config import get_preset
 from harness.sim.isolation import run_isolated
 from harness.types import Observation
@@ -78,7 +84,7 @@ class Rendered:
 
 
 def rollout_with_heatmaps(spec: RolloutSpec) -> tuple[RolloutResult, dict[int, Any]]:
-    """`harness.episodes.rollout`, also asking the policy for `last_heatmaps()` after each
+    """`harness.protocol.episodes.rollout`, also asking the policy for `last_heatmaps()` after each
     of its actions: the same loop (`run_episode`) and policy, so the same episode.
 
     `rollout` offers no way to watch the policy, hence this twin of its few lines; the

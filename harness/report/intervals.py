@@ -1,6 +1,6 @@
 """95 % intervals for the success rates of a results table, and paired differences.
 
-Every rate in `summary.json` (harness.metrics.summarise_split) is a proportion: a count of
+Every rate in `summary.json` (harness.protocol.metrics.summarise_split) is a proportion: a count of
 successes over a count of trials, pooled over the scored episodes of a split.
 
 * `success_rate`: trials are every scored step (oracle steps included), n = `steps`;

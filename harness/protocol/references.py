@@ -4,7 +4,7 @@ The success metric compares a method's cloth after each step with the oracle's c
 after the same step of the same episode. That reference depends only on the plan, the
 simulator preset and the camera (the oracle acts through pixels like everyone), so it is
 computed once per episode and kept as a small npz keyed by those parameters and by the
-revisions of the code that computes it (harness/revisions.py).
+revisions of the code that computes it (harness/protocol/revisions.py).
 """
 
 from __future__ import annotations
@@ -14,12 +14,12 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.atomic_files import atomic_write
-from harness.cache_files import BadEntry, read_npz_entry
-from harness.episodes import RolloutResult, RolloutSpec
-from harness.jsonvalues import parameters_digest
-from harness.revisions import generator_revision_fields
+from harness.protocol.episodes import RolloutResult, RolloutSpec
+from harness.protocol.revisions import generator_revision_fields
 from harness.sim.config import get_preset
+from harness.util.atomic_files import atomic_write
+from harness.util.cache_files import BadEntry, read_npz_entry
+from harness.util.jsonvalues import parameters_digest
 
 REFERENCE_FORMAT = 2  # 2: the cloth mask after each step (mask IoU)
 
@@ -34,7 +34,7 @@ class Reference:
 
 def reference_key(spec: RolloutSpec) -> str:
     """The plan, the physics and the camera, and the revisions of the code that rolls them
-    out (the simulator's inside `SimConfig.key()`; harness/revisions.py)."""
+    out (the simulator's inside `SimConfig.key()`; harness/protocol/revisions.py)."""
     payload = {
         "format": REFERENCE_FORMAT,
         "plan": spec.plan.to_dict(),

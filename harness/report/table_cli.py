@@ -11,10 +11,10 @@ import json
 import sys
 from pathlib import Path
 
-from harness.intervals import validate_interval
-from harness.table_data import load_cells, load_not_applicable
-from harness.table_render import FORMATS, render
-from harness.tables import TableOptions, results_table, validate_layout, validate_rate
+from harness.report.intervals import validate_interval
+from harness.report.table_data import load_cells, load_not_applicable
+from harness.report.table_render import FORMATS, render
+from harness.report.tables import TableOptions, results_table, validate_layout, validate_rate
 
 RESULTS = Path("results")
 PUBLISHED = "published-results.json"
@@ -22,7 +22,7 @@ PUBLISHED = "published-results.json"
 
 def _published(results: Path) -> dict:
     """The copy of the paper's numbers in results/ (here, else beside this package)."""
-    for path in (results / PUBLISHED, Path(__file__).resolve().parents[1] / RESULTS / PUBLISHED):
+    for path in (results / PUBLISHED, Path(__file__).resolve().parents[2] / RESULTS / PUBLISHED):
         if path.is_file():
             return json.loads(path.read_text(encoding="utf-8"))
     raise ValueError(f"--published needs {results / PUBLISHED} (a copy of the paper's tables)")

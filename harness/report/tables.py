@@ -4,16 +4,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from harness.intervals import (
+from harness.protocol.metrics import DEFAULT_RATE, RATES
+from harness.report.intervals import (
     CAPTIONS,
     bootstrap_interval,
     paired_difference,
     validate_interval,
     wilson_interval,
 )
-from harness.metrics import DEFAULT_RATE, RATES
-from harness.table_data import RATE_TRIALS, MeasuredCell, seeds_text
-from harness.table_render import (
+from harness.report.table_data import RATE_TRIALS, MeasuredCell, seeds_text
+from harness.report.table_render import (
     BLANK,
     MISSING,
     MISSING_TEXT,
@@ -117,7 +117,7 @@ def validate_layout(layout: str) -> str:
 class TableOptions:
     layout: str = "table1"
     rate: str = DEFAULT_RATE
-    interval: str | None = None  # harness.intervals.INTERVALS, or no intervals
+    interval: str | None = None  # harness.report.intervals.INTERVALS, or no intervals
     floors: bool = False
     published: dict | None = None  # the contents of published-results.json
     compare: tuple[str, str] | None = None

@@ -2,8 +2,8 @@
 
 Why: a table gives the numbers; a chart shows at a glance which gaps are wider than their
 intervals. The cells are read exactly as `harness table` reads them
-(`harness.table_data.load_cells`), and the error bars are the table's 95 % intervals
-(`harness.intervals`: Wilson from summary.json, or the cluster bootstrap over the episodes
+(`harness.report.table_data.load_cells`), and the error bars are the table's 95 % intervals
+(`harness.report.intervals`: Wilson from summary.json, or the cluster bootstrap over the episodes
 of records.jsonl), so a bar and its table cell always agree.
 
 Layout: one subplot per split; tasks along x in the registry's order (the paper's column
@@ -22,9 +22,14 @@ import textwrap
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from harness.intervals import CAPTIONS, bootstrap_interval, validate_interval, wilson_interval
-from harness.table_data import MeasuredCell, load_cells
-from harness.tables import SPLIT_TITLES, validate_rate
+from harness.report.intervals import (
+    CAPTIONS,
+    bootstrap_interval,
+    validate_interval,
+    wilson_interval,
+)
+from harness.report.table_data import MeasuredCell, load_cells
+from harness.report.tables import SPLIT_TITLES, validate_rate
 from tasks.registry import TEST_SPLITS, list_tasks
 
 if TYPE_CHECKING:
@@ -81,7 +86,7 @@ def _pyplot_free_figure(width: float, height: float) -> Figure:
 
 def lost_episodes(cell: MeasuredCell) -> bool:
     """Whether the split had episodes scored as failed steps for a method error or a
-    divergence (harness.tables footnotes them and ranks none)."""
+    divergence (harness.report.tables footnotes them and ranks none)."""
     return bool(cell.method_error_episodes or cell.diverged_episodes)
 
 

@@ -13,7 +13,7 @@ import statistics
 from pathlib import Path
 from typing import Any
 
-from harness.records import append_json_line, repair_torn_tail, write_json_atomic
+from harness.protocol.records import append_json_line, repair_torn_tail, write_json_atomic
 
 TIMINGS_LOG = "timings.jsonl"
 TIMINGS = "timings.json"
