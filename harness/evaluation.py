@@ -22,8 +22,9 @@ import harness
 from harness.camera import Camera
 from harness.executors import Executor, get_executor
 from harness.methods.base import Method, declared_subgoals
+from harness.methods.config import resolve_config
 from harness.methods.registry import get_method
-from harness.protocol.episodes import RolloutResult, RolloutSpec
+from harness.protocol.episodes import RolloutResult, RolloutSpec, make_policy
 from harness.protocol.metrics import (
     SUCCESS_THRESHOLD_M,
     mask_iou,
@@ -291,7 +292,7 @@ def _check_method(config: EvalConfig) -> None:
                 f"first (`harness train --method {name} --task all --out DIR`, then "
                 f"--checkpoint DIR; or `harness run`), or pass --allow-untrained for a smoke "
                 "test of its untrained weights")
-        make, what = (lambda: method.build(dict(config.method_config), seed=config.seed),
+        make, what = (lambda: _check_config(method, config),
                       f"refused its config {json.dumps(config.method_config)}")
     else:
         if not takes_checkpoint(method):
@@ -302,7 +303,7 @@ def _check_method(config: EvalConfig) -> None:
             state = "is a file" if path.exists() else "does not exist"
             raise ValueError(f"--checkpoint {path} {state}; give the directory that "
                              f"`harness train --method {name}` wrote")
-        make, what = (lambda: method.load(path, seed=config.seed),
+        make, what = (lambda: make_policy(method, path, {}, config.seed),
                       f"could not load --checkpoint {path}")
     if config.fail_fast:
         make()
@@ -312,6 +313,16 @@ def _check_method(config: EvalConfig) -> None:
     except Exception as err:
         raise ValueError(f"method {name!r} {what}: {type(err).__name__}: "
                          f"{' '.join(str(err).split())}") from err
+
+
+def _check_config(method: Method, config: EvalConfig) -> None:
+    """A learned method's config is checked by its config class (harness/methods/config.py:
+    the keys, and the values its `__post_init__` checks), without building a model only to
+    discard it; any other method is built, since its `build` is where its config is read."""
+    if method.needs_training and method.config_class is not None:
+        resolve_config(method, None, config.method_config)
+        return
+    make_policy(method, None, config.method_config, config.seed)
 
 
 def _references(config: EvalConfig, plans: list[EpisodePlan],

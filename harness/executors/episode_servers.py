@@ -34,7 +34,14 @@ import numpy as np
 from harness.methods.base import Method, Policy
 from harness.methods.registry import get_method
 from harness.protocol.action_checks import check_action
-from harness.protocol.episodes import MethodError, Reply, RolloutResult, RolloutSpec, serve_episode
+from harness.protocol.episodes import (
+    MethodError,
+    Reply,
+    RolloutResult,
+    RolloutSpec,
+    make_policy,
+    serve_episode,
+)
 from harness.sim.isolation import (
     IsolatedProcessDied,
     ParentPipe,
@@ -71,9 +78,7 @@ class SharedPolicy:
     _shared_error: MethodError | None = field(default=None, repr=False)
 
     def _make(self, seed: int) -> Policy:
-        if self.checkpoint is not None:
-            return self.method.load(self.checkpoint, seed=seed)
-        return self.method.build(dict(self.config), seed=seed)
+        return make_policy(self.method, self.checkpoint, self.config, seed)
 
     def shared(self) -> Policy | MethodError:
         """The batched method's one policy, made on first use (its error, if it fails)."""

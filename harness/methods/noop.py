@@ -12,7 +12,6 @@ from typing import Any
 
 from harness.methods.base import Method, Policy
 from harness.methods.random_policy import SeededPolicy
-from harness.methods.registry import register_method
 from harness.types import Action, Observation
 
 
@@ -25,8 +24,8 @@ class NoopPolicy(SeededPolicy):
         return Action.single(pixel, pixel)
 
 
-@register_method("noop")
 class Noop(Method):
+    name = "noop"  # its key in harness/methods/registry.py BUILTIN_METHODS
     description = "the floor: picks a cloth pixel and places it on the same pixel"
 
     def build(self, config: dict[str, Any], seed: int) -> Policy:

@@ -13,7 +13,6 @@ from typing import Any
 import numpy as np
 
 from harness.methods.base import Method, Policy, check_config_keys
-from harness.methods.registry import register_method
 from harness.types import Action, Observation
 
 
@@ -58,8 +57,8 @@ class OracleConfig:
     pick_offset_m: float = 0.0  # > 0: pick (and place) displaced in a seeded direction
 
 
-@register_method("oracle")
 class Oracle(Method):
+    name = "oracle"  # its key in harness/methods/registry.py BUILTIN_METHODS
     description = "scripted expert (privileged keypoints); config pick_offset_m displaces it"
     privileged = True
     config_class = OracleConfig

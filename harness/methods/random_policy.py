@@ -7,7 +7,6 @@ from typing import Any
 import numpy as np
 
 from harness.methods.base import Method, Policy, check_config_keys
-from harness.methods.registry import register_method
 from harness.types import Action, Observation
 
 
@@ -42,8 +41,8 @@ class RandomPolicy(SeededPolicy):
         return Action.single(pick, place)
 
 
-@register_method("random")
 class Random(Method):
+    name = "random"  # its key in harness/methods/registry.py BUILTIN_METHODS
     description = "uniform pick on the cloth mask, uniform place"
 
     def build(self, config: dict[str, Any], seed: int) -> Policy:

@@ -18,9 +18,11 @@ Two ways to run it, with the same loop and so the same bits:
 from __future__ import annotations
 
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -116,12 +118,16 @@ class RolloutResult:
         return self.diverged is None and self.method_error is None
 
 
-def make_policy(method: Method, spec: RolloutSpec) -> Policy:
-    """The episode's policy: loaded from its checkpoint, or built from its config (the
-    rollout pictures of harness/report/render_rollout.py build theirs the same way)."""
-    if spec.checkpoint is not None:
-        return method.load(spec.checkpoint, seed=spec.plan.seed)
-    return method.build(spec.method_config, seed=spec.plan.seed)
+def make_policy(method: Method, checkpoint: str | Path | None, config: Mapping[str, Any],
+                seed: int) -> Policy:
+    """The one way a method's policy is made: loaded from its checkpoint, else built from
+    its config. An episode (`rollout`), the episode servers' shared and per-episode policies
+    (harness/executors/episode_servers.py), the check before a run (harness/evaluation.py)
+    and the pictures (harness/report/render_rollout.py) all make theirs here, so each gets
+    the policy the others would."""
+    if checkpoint is not None:
+        return method.load(checkpoint, seed=seed)
+    return method.build(dict(config), seed=seed)
 
 
 def _params(step: StepPlan, sim_speed: float) -> PickPlaceParams:
@@ -132,12 +138,20 @@ def _params(step: StepPlan, sim_speed: float) -> PickPlaceParams:
 Reply = Action | Refusal | MethodError
 
 
-def rollout(spec: RolloutSpec) -> RolloutResult:
+#: Called after each of the policy's actions with the policy and the observation it acted
+#: on (the heatmaps of harness/report/render_rollout.py); what it raises is the method's.
+AfterAct = Callable[[Policy, Observation], None]
+
+
+def rollout(spec: RolloutSpec, after_act: AfterAct | None = None) -> RolloutResult:
     """Run the plan in this process: the method acts where `method_acts`, the oracle
-    elsewhere; the method's policy is built (or loaded) here, for this episode."""
+    elsewhere; the method's policy is built (or loaded) here, for this episode.
+
+    `after_act` watches the policy without changing the episode: the record is the same
+    with or without it, unless it raises (then that step is the method's error)."""
     method = get_method(spec.method)
     try:
-        policy = make_policy(method, spec)
+        policy = make_policy(method, spec.checkpoint, spec.method_config, spec.plan.seed)
         policy.reset()
     except Exception as exc:  # the method's bug: recorded, and the run goes on
         return RolloutResult(initial_positions=np.zeros((0, 3)), steps=[],
@@ -146,6 +160,8 @@ def rollout(spec: RolloutSpec) -> RolloutResult:
     def act(obs: Observation) -> Reply:
         try:
             action = policy.act(obs)
+            if after_act is not None:
+                after_act(policy, obs)
         except Exception as exc:
             return MethodError.current(exc, obs.step_index)
         return check_action(action, spec.camera) or action

@@ -26,16 +26,12 @@ from harness.camera import Camera
 from harness.evaluation import score_episode
 from harness.methods.base import Method, Policy, declared_subgoals
 from harness.methods.registry import get_method
-from harness.protocol.action_checks import check_action
 from harness.protocol.episodes import (
-    MethodError,
-    Reply,
     RolloutResult,
     RolloutSpec,
     StepOutcome,
     make_policy,
     rollout,
-    run_episode,
 )
 from harness.protocol.metrics import SUCCESS_THRESHOLD_M
 from harness.protocol.references import reference_from_rollout
@@ -84,30 +80,17 @@ class Rendered:
 
 
 def rollout_with_heatmaps(spec: RolloutSpec) -> tuple[RolloutResult, dict[int, Any]]:
-    """`harness.protocol.episodes.rollout`, also asking the policy for `last_heatmaps()` after each
-    of its actions: the same loop (`run_episode`) and policy, so the same episode.
-
-    `rollout` offers no way to watch the policy, hence this twin of its few lines; the
-    maps come back raw (step index -> the hook's value) and are checked by the caller.
+    """`harness.protocol.episodes.rollout`, asking the policy for `last_heatmaps()` after
+    each of its actions through rollout's `after_act`: the same loop and policy, so the
+    same episode. A function of its own so that it runs, maps included, in a fresh process;
+    the maps come back raw (step index -> the hook's value) and are checked by the caller.
     """
-    method = get_method(spec.method)
     heatmaps: dict[int, Any] = {}
-    try:
-        policy = make_policy(method, spec)
-        policy.reset()
-    except Exception as exc:
-        return RolloutResult(initial_positions=np.zeros((0, 3)), steps=[],
-                             method_error=MethodError.current(exc, None)), heatmaps
 
-    def act(obs: Observation) -> Reply:
-        try:
-            action = policy.act(obs)
-            heatmaps[obs.step_index] = policy.last_heatmaps()
-        except Exception as exc:
-            return MethodError.current(exc, obs.step_index)
-        return check_action(action, spec.camera) or action
+    def keep(policy: Policy, obs: Observation) -> None:
+        heatmaps[obs.step_index] = policy.last_heatmaps()
 
-    return run_episode(spec, act, privileged=method.privileged), heatmaps
+    return rollout(spec, after_act=keep), heatmaps
 
 
 def has_heatmap_hook(policy: Policy) -> bool:
@@ -134,7 +117,7 @@ def checked_heatmaps(method: str, value: Any) -> Heatmaps | None:
 
 def _require_hook(method: Method, name: str, spec: RolloutSpec) -> None:
     """Refuse --heatmaps before any simulation when the method's policy has no hook."""
-    policy = make_policy(method, spec)
+    policy = make_policy(method, spec.checkpoint, spec.method_config, spec.plan.seed)
     if not has_heatmap_hook(policy):
         raise ValueError(f"method {name!r} gives no heatmaps (its policy "
                          f"{type(policy).__name__} does not implement "
