@@ -514,7 +514,7 @@ def _interrupted_line(args: argparse.Namespace) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from harness.util.interrupts import (
+    from harness.interrupts import (
         close_progress_bars,
         exit_status,
         signals_raise,
@@ -550,7 +550,7 @@ def main(argv: list[str] | None = None) -> int:
                 from harness.compat.softgym.cli import run as run_softgym
                 run_softgym(args)
         sys.stdout.flush()
-    except KeyboardInterrupt as interrupt:  # Ctrl-C or SIGTERM (harness/util/interrupts.py)
+    except KeyboardInterrupt as interrupt:  # Ctrl-C or SIGTERM (harness/interrupts.py)
         stop_children()
         close_progress_bars()
         print(_interrupted_line(args), file=sys.stderr)

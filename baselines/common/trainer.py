@@ -149,7 +149,7 @@ def _worker_init(worker_id: int) -> None:
     documented recipe), so augmentation inside workers is reproducible.
 
     A worker also ignores Ctrl-C and SIGTERM sent to the whole process group: the training
-    process handles them (harness/util/interrupts.py) and ends its workers, which also end when
+    process handles them (harness/interrupts.py) and ends its workers, which also end when
     it dies; a worker killed by the signal first made torch raise a RuntimeError over the
     interrupt's one line."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)

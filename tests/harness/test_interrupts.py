@@ -1,5 +1,5 @@
 """Ctrl-C, SIGTERM and SIGKILL of a real `harness` process: one line, no traceback from
-any child, nothing left running, and the same command resumes (harness/util/interrupts.py,
+any child, nothing left running, and the same command resumes (harness/interrupts.py,
 harness/sim/isolation.py)."""
 
 from __future__ import annotations
@@ -193,7 +193,7 @@ def test_an_interrupted_training_names_its_last_epoch_and_resumes(tmp_path, shar
 def test_an_interrupt_lost_in_a_destructor_is_sent_again():
     """A signal handler's exception raised in a `__del__` (or an at-fork hook: a DataLoader
     forking its workers) is ignored by Python, and the command went on to exit 0."""
-    from harness.util.interrupts import REDELIVER_S, Terminated, signals_raise
+    from harness.interrupts import REDELIVER_S, Terminated, signals_raise
 
     class Swallows:
         def __del__(self) -> None:
