@@ -28,8 +28,8 @@ import threading
 import time
 from collections.abc import Iterator
 
-from harness.held_signals import hold_signal
 from harness.sim.isolation import stop_processes
+from harness.util.held_signals import hold_signal
 
 REDELIVER_S = 0.05  # after a lost interrupt, the signal is sent again this much later
 INSIST_S = 2.0  # a repeat this long after the first interrupt raises again
@@ -63,7 +63,7 @@ def signals_raise() -> Iterator[None]:
             return
         if raised_at and time.monotonic() - raised_at[0] < INSIST_S:
             return  # the first is unwinding through its cleanups: let them finish
-        if hold_signal(signum):  # in harness.held_signals.held(): raised at its end
+        if hold_signal(signum):  # in harness.util.held_signals.held(): raised at its end
             return
         received[:] = [signum]
         raised_at[:] = [time.monotonic()]

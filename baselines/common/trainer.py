@@ -55,8 +55,8 @@ from baselines.common.checkpoint import (
     save_checkpoint,
 )
 from baselines.common.options import check_training_choices
-from harness.jsonvalues import differing_keys, jsonable, parameters_digest
-from harness.progress import progress_enabled
+from harness.util.jsonvalues import differing_keys, jsonable, parameters_digest
+from harness.util.progress import progress_enabled
 
 __all__ = ["LOG_COLUMNS", "TrainResult", "TrainerConfig", "TrainingError", "seed_everything",
            "to_device", "train"]

@@ -33,8 +33,8 @@ from harness.data import zarr_store
 from harness.data.episode import FINAL_ARRAYS, STEP_ARRAYS, DemoEpisode
 from harness.data.manifest import WRITER_LOCK, build_manifest
 from harness.data.schema import EPISODES_GROUP, FORMAT, FORMAT_VERSION, episode_key
-from harness.held_signals import held
-from harness.jsonvalues import jsonable
+from harness.util.held_signals import held
+from harness.util.jsonvalues import jsonable
 
 # Images are chunked one step per chunk (a reader of one step decodes one frame); the
 # small per-step arrays are one chunk per episode.
@@ -115,7 +115,7 @@ class DatasetWriter:
         tmp.mkdir()
         self._tmp = tmp
         try:
-            with held():  # zarr writes on a thread of its own (harness/held_signals.py)
+            with held():  # zarr writes on a thread of its own (harness/util/held_signals.py)
                 self._root = zarr_store.create_root(tmp)  # mode "w" empties the directory
                 self._lock_fd = os.open(tmp / WRITER_LOCK, os.O_RDWR | os.O_CREAT, 0o666)
                 fcntl.flock(self._lock_fd, fcntl.LOCK_EX)
@@ -162,7 +162,7 @@ class DatasetWriter:
             "cloth": dict(episode.cloth),
             "camera": dict(episode.camera),
         }, f"episode {index}")
-        with held():  # zarr writes on a thread of its own (harness/held_signals.py)
+        with held():  # zarr writes on a thread of its own (harness/util/held_signals.py)
             group = self._episodes.create_group(episode_key(index))
             group.attrs.update(attrs)
             for name in STEP_ARRAYS:

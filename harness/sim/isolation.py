@@ -32,7 +32,7 @@ from collections.abc import Callable, Iterable, Iterator
 from multiprocessing.connection import Connection, wait
 from typing import Any, TypeVar
 
-from harness.held_signals import held
+from harness.util.held_signals import held
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -149,7 +149,7 @@ class ParentPipe:
 
 def start_process(process: Any) -> None:
     """`process.start()`, whole: an interrupt meanwhile is raised once it has returned
-    (harness/held_signals.py says why)."""
+    (harness/util/held_signals.py says why)."""
     with held():
         process.start()
 
