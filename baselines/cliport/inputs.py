@@ -12,6 +12,8 @@ reprojection.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import torch
 
@@ -41,7 +43,7 @@ def network_inputs(rgb: np.ndarray | torch.Tensor, depth: np.ndarray | torch.Ten
     return {"rgb": image.contiguous(), "height": height_map(depth, camera)}
 
 
-def observation_batch(observation: Observation) -> dict[str, torch.Tensor]:
-    """One observation as a batch of one: rgb (1, 3, H, W), height (1, H, W)."""
-    inputs = network_inputs(observation.rgb, observation.depth, observation.camera)
-    return {k: v[None] for k, v in inputs.items()}
+def observation_batch(observations: Sequence[Observation]) -> dict[str, torch.Tensor]:
+    """Observations as one batch: rgb (B, 3, H, W), height (B, H, W)."""
+    inputs = [network_inputs(o.rgb, o.depth, o.camera) for o in observations]
+    return {k: torch.stack([x[k] for x in inputs]) for k in ("rgb", "height")}

@@ -23,7 +23,6 @@ surrounds the cloth in every frame.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -31,18 +30,7 @@ import torch.nn.functional as F
 
 from baselines.common.heatmaps import ccw_rotation
 
-__all__ = ["Augmented", "augment", "draw_transform", "transform_images", "transform_points"]
-
-
-@dataclass(frozen=True)
-class Augmented:
-    """The augmented images (same order, shapes and dtypes as given), the moved points,
-    and the transform that was drawn (to log, or to replay with `transform_*`)."""
-
-    images: tuple[np.ndarray, ...]
-    points_uv: np.ndarray
-    angle_deg: float
-    shift_uv: tuple[float, float]
+__all__ = ["draw_transform", "transform_images", "transform_points"]
 
 
 def draw_transform(rng: np.random.Generator | int, max_rotation_deg: float = 5.0,
@@ -120,22 +108,3 @@ def transform_images(images: Sequence[np.ndarray], angle_deg: float,
             raise ValueError(f"image {i} is {im.shape[:2]}, image 0 {(h, w)}")
     theta = _theta(angle_deg, shift_uv, h, w)
     return tuple(_resample(im, theta) for im in images)
-
-
-def augment(images: Sequence[np.ndarray], points_uv: np.ndarray,
-            rng: np.random.Generator | int, *, max_rotation_deg: float = 5.0,
-            max_shift_px: float = 5.0) -> Augmented:
-    """Draw one rotation and shift from `rng` (a seed or a Generator) and apply it to all
-    `images` ((H, W) or (H, W, C) each, same H and W) and to `points_uv` ((..., 2)).
-
-    Labels that leave the image are returned as they are (outside [0, W) x [0, H)); the
-    caller decides whether to redraw or drop the sample (`gaussian_target` refuses them).
-    """
-    angle, shift = draw_transform(rng, max_rotation_deg, max_shift_px)
-    if images:
-        h, w = images[0].shape[:2]
-    else:
-        raise ValueError("augment needs at least one image (its size defines the centre)")
-    return Augmented(images=transform_images(images, angle, shift),
-                     points_uv=transform_points(points_uv, angle, shift, h, w),
-                     angle_deg=angle, shift_uv=shift)

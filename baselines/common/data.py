@@ -49,15 +49,26 @@ from harness.data import DemoDataset, DemoEpisode
 from harness.demo_observations import demo_observation
 
 if TYPE_CHECKING:
-    from harness.types import Observation
+    from harness.types import Keyframe, Observation
 
-__all__ = ["SPLITS", "DemoTorchDataset", "validation_episodes"]
+__all__ = ["SPLITS", "DemoTorchDataset", "context_window", "split_views", "validation_episodes"]
 
 SPLITS = ("train", "val")
 _REDRAWS = 8
 _CACHED_EPISODES = 8  # decoded episodes kept per dataset object (and per loader worker)
 
 Transform = tuple[float, tuple[float, float]]  # (angle_deg, (du, dv))
+
+
+def context_window(context: Sequence[Keyframe], slots: int
+                   ) -> tuple[list[Keyframe | None], np.ndarray]:
+    """The `slots` context slots of an observation: its last `slots` keyframes, padded
+    with None at the oldest end, so the most recent keyframe is always the last slot; and
+    (slots,) bool, the filled ones. Training samples and acting (baselines/bifold/
+    inputs.py) lay the window out here alike."""
+    frames = list(context)[-slots:] if slots else []
+    pad = slots - len(frames)
+    return [None] * pad + frames, np.arange(slots) >= pad
 
 
 def validation_episodes(episode_keys: Sequence[tuple[int, int]], val_fraction: float,
@@ -169,11 +180,12 @@ class DemoTorchDataset(Dataset):
         obs = self.observation(index)
         h, w = step.image_shape
         slots = self.context_frames
-        pad = slots - len(obs.context)
+        window, valid = context_window(obs.context, slots)
         blank_rgb, blank = np.zeros((h, w, 3), np.uint8), np.zeros((h, w), np.float32)
-        ctx_rgb = [blank_rgb] * pad + [k.rgb for k in obs.context]
-        ctx_depth = [blank] * pad + [k.depth for k in obs.context]
-        ctx_mask = [np.zeros((h, w), bool)] * pad + [k.mask for k in obs.context]
+        blank_mask = np.zeros((h, w), bool)
+        ctx_rgb = [blank_rgb if k is None else k.rgb for k in window]
+        ctx_depth = [blank if k is None else k.depth for k in window]
+        ctx_mask = [blank_mask if k is None else k.mask for k in window]
         subgoals = list(obs.subgoals) if self.with_subgoals else []
         images = [obs.rgb, obs.depth, obs.mask, *ctx_rgb, *ctx_depth, *ctx_mask, *subgoals]
         pick, place = step.arm_pick_px.copy(), step.arm_place_px.copy()
@@ -195,8 +207,8 @@ class DemoTorchDataset(Dataset):
                                     (0, h, w), torch.float32),
             "context_mask": _stack([torch.from_numpy(x) for x in ctx[2 * slots:]],
                                    (0, h, w), torch.bool),
-            "context_valid": torch.arange(slots) >= pad,
-            "context_instructions": [""] * pad + [k.instruction for k in obs.context],
+            "context_valid": torch.from_numpy(valid),
+            "context_instructions": ["" if k is None else k.instruction for k in window],
             "pick_px": torch.from_numpy(pick), "place_px": torch.from_numpy(place),
             "arm_active": torch.from_numpy(step.arm_active.copy()),
             "instruction": obs.instruction, "task": obs.task,
@@ -213,8 +225,9 @@ class DemoTorchDataset(Dataset):
 
 class SampleView(Dataset):
     """A method's view of a DemoTorchDataset: the shared samples, turned by the subclass's
-    `__getitem__` into what its network reads. Deng, CLIPort and Foldsformer wrap the
-    same dataset the same way; only the per-sample conversion differs."""
+    `__getitem__` into what its network reads (a `Learner.samples`, baselines/common/
+    learner.py). Deng, CLIPort and Foldsformer wrap the same dataset the same way; only
+    the per-sample conversion differs."""
 
     def __init__(self, base: DemoTorchDataset) -> None:
         self.base = base
@@ -232,10 +245,11 @@ class SampleView(Dataset):
 
 
 def split_views(dataset: Any, view: Any, *, augment: bool, val_fraction: float, seed: int,
-                **options: Any) -> tuple[Any, Any]:
+                context_frames: int = 0, **options: Any) -> tuple[Any, Any]:
     """(train, validation) `view`s of `dataset`, split by episode, the shared augmentation
     on train only; `options` go to both DemoTorchDatasets (e.g. with_subgoals)."""
-    common = dict(context_frames=0, seed=seed, val_fraction=val_fraction, **options)
+    common = dict(context_frames=context_frames, seed=seed, val_fraction=val_fraction,
+                  **options)
     return (view(DemoTorchDataset(dataset, augment=augment, split="train", **common)),
             view(DemoTorchDataset(dataset, augment=False, split="val", **common)))
 

@@ -1,4 +1,4 @@
-"""Pixel heatmaps: Gaussian training targets, (masked) argmax, soft-argmax, rotated crops.
+"""Pixel heatmaps: Gaussian training targets, (masked) argmax, rotated crops.
 
 Pixel convention (the harness's, harness/sim/camera.py): a point is (u, v) = (column, row)
 in continuous pixel units from the top-left corner of the image, and the pixel at integer
@@ -33,7 +33,6 @@ __all__ = [
     "heatmap_cross_entropy",
     "pixel_centres",
     "rotated_crops",
-    "soft_argmax",
     "uv_to_grid",
 ]
 
@@ -182,25 +181,9 @@ def pixel_softmax(logits: torch.Tensor, start_dim: int = 0) -> torch.Tensor:
     """One softmax over every element from `start_dim` on, in the input's shape.
 
     The distribution a heatmap trained with `heatmap_cross_entropy` (or CLIPort's one-hot
-    loss over rotations and pixels) stands for: what the picture hooks draw and what
-    `soft_argmax` averages over.
+    loss over rotations and pixels) stands for: what the picture hooks draw.
     """
     return torch.softmax(logits.flatten(start_dim), -1).reshape(logits.shape)
-
-
-def soft_argmax(heatmap: torch.Tensor, temperature: float = 1.0) -> torch.Tensor:
-    """(..., H, W) logits -> (..., 2) expected (u, v) under softmax(heatmap / temperature).
-
-    Differentiable and sub-pixel: the heatmap is read as unnormalised log-probabilities over
-    pixel centres, and the result is the mean pixel-centre position. A lower temperature
-    sharpens the distribution towards the argmax.
-    """
-    if temperature <= 0:
-        raise ValueError(f"temperature must be positive (got {temperature})")
-    h, w = heatmap.shape[-2:]
-    probs = pixel_softmax(heatmap / temperature, -2).reshape(*heatmap.shape[:-2], h * w)
-    u, v = pixel_centres(h, w, device=heatmap.device, dtype=probs.dtype)
-    return torch.stack([probs @ u.reshape(-1), probs @ v.reshape(-1)], -1)
 
 
 # -- CLIPort transport ---------------------------------------------------------------------

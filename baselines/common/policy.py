@@ -1,50 +1,84 @@
-"""What a learned method's policy shares: one network for every episode of a run, stateless,
-saved as a shared checkpoint (baselines/common/checkpoint.py) under `POLICY_DIR`.
+"""A learned method's policy: one network for every episode of a run, stateless, saved as a
+shared checkpoint (baselines/common/checkpoint.py) under `POLICY_DIR`.
 
-    class BiFoldPolicy(NetworkPolicy):
-        policy_name = "bifold"
-        def act(self, observation): ...
-
-A subclass adds how it acts; `<method>.training.load_policy` reads the checkpoint back.
+Acting is the method's `Learner.act` (baselines/common/learner.py): one forward pass for
+every observation waiting (`Method.batched`), whose actions do not depend on which
+observations share the batch (tests/baselines/*/test_act_batch.py checks it bit for bit).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any
 
 import torch
 
 from baselines.common.checkpoint import save_checkpoint
+from baselines.common.learner import Learner
+from baselines.common.readout import Maps
+from baselines.common.text import TextEncoder
 from harness.methods.base import Policy
+from harness.types import Action, Observation
 
 POLICY_DIR = "policy"
 
 
-class NetworkPolicy(Policy):
-    """One network for every episode of a run (`Method.batched`), stateless.
+def clear_text_caches(model: torch.nn.Module) -> None:
+    """Forget every frozen text tower's cached outputs (after new weights are loaded)."""
+    for module in model.modules():
+        if isinstance(module, TextEncoder):
+            module.clear_cache()
 
-    config: the checkpoint's config (what `load_policy` rebuilds the network from);
-    data_digest and epoch: what it was trained on and for how long ("" and 0 untrained).
+
+class LearnedPolicy(Policy):
+    """One network for every episode of a run, stateless.
+
+    config: the method's typed config; checkpoint_config: the JSON the checkpoint holds
+    (what `LearnedMethod.load` rebuilds the network from); data_digest and epoch: what it
+    was trained on and for how long ("" and 0 untrained).
     """
 
-    policy_name: ClassVar[str]  # describe()'s "policy"
-
-    def __init__(self, model: torch.nn.Module, config: dict[str, Any], data_digest: str = "",
+    def __init__(self, learner: Learner, model: torch.nn.Module, config: Any,
+                 checkpoint_config: dict[str, Any], data_digest: str = "",
                  epoch: int = 0) -> None:
+        self.learner = learner
         self.model = model.eval()
-        self.config = config
+        self.typed_config = config
+        self.config = checkpoint_config
         self.data_digest = data_digest
         self.epoch = epoch
+        self._last: Callable[[], Maps] | None = None
 
     @property
     def device(self) -> torch.device:
         """Where the network's weights are (an observation's tensors go there)."""
         return next(self.model.parameters()).device
 
+    def act(self, observation: Observation) -> Action:
+        return self.act_batch([observation])[0]
+
+    def act_batch(self, observations: list[Observation]) -> list[Action]:
+        """One forward pass for all `observations`. A frozen text tower encodes each new
+        instruction alone first, so its cached output never depends on the batch."""
+        if not observations:
+            return []
+        for module in self.model.modules():
+            if isinstance(module, TextEncoder):
+                module.remember([o.instruction for o in observations])
+        with torch.no_grad():
+            actions, last = self.learner.act(self.model, self.typed_config, observations)
+        self._last = last
+        return actions
+
+    def last_heatmaps(self) -> dict[str, Any] | None:
+        """The pick and place maps of the last observation acted on (harness/methods/
+        base.py's picture hook; `harness render --heatmaps`)."""
+        return None if self._last is None else self._last()
+
     def save(self, directory: str | Path) -> None:
         save_checkpoint(Path(directory) / POLICY_DIR, self.config, self.model,
                         epoch=self.epoch, data_digest=self.data_digest)
 
     def describe(self) -> dict[str, Any]:
-        return {"policy": self.policy_name, "config": self.config}
+        return {"policy": self.learner.name, "config": self.config}

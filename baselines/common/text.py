@@ -144,6 +144,16 @@ class TextEncoder(nn.Module):
         pads = torch.stack([self._cache[text][1] for text in instructions])
         return tokens, pads
 
+    def remember(self, instructions: list[str]) -> None:
+        """Cache each new instruction's output, encoded alone: acting does this first, so
+        that what a frozen tower gives an instruction does not depend on the other
+        instructions of a batch (baselines/common/policy.py). A trained tower caches
+        nothing."""
+        if self.frozen:
+            for text in dict.fromkeys(instructions):
+                if text not in self._cache:
+                    self([text])
+
     def clear_cache(self) -> None:
         """Forget the cached outputs (after new weights are loaded into the tower)."""
         self._cache.clear()

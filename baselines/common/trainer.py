@@ -1,7 +1,12 @@
 """A small, generic training loop shared by the learned methods.
 
-    result = train(model, loss_fn, train_ds, val_ds, TrainerConfig(epochs=20), out_dir,
-                   data_digest=dataset_digest, model_config=asdict(method_config))
+    result = train(model, loss_fn, train_ds, val_ds, method_config, out_dir,
+                   data_digest=dataset_digest, run=TrainingRun(seed=0, device="cpu"),
+                   model_config=asdict(method_config))
+
+`method_config` is the method's own config, a `TrainingOptions` (baselines/common/
+options.py): the trainer reads its training fields, and `TrainingRun` says how this run
+executes.
 
 The method supplies the model, the datasets and `loss_fn(model, batch) -> scalar loss`
 (the forward pass and the loss live with the method; the loop only moves batches to the
@@ -18,7 +23,8 @@ device and steps AdamW). What the loop guarantees:
   autocast where the GPU supports it (no loss scaling needed), else float16 with a
   GradScaler whose state is checkpointed.
 * A checkpoint after every epoch in `out_dir/checkpoints/last` (baselines/common/
-  checkpoint.py), holding config = {"trainer": TrainerConfig, "model": model_config}, the
+  checkpoint.py), holding config = {"trainer": the options' trainer fields and the
+  TrainingRun, "model": model_config}, the
   data digest, and the per-epoch loss history. `resume=True` continues from it and refuses,
   in one line, a checkpoint of another data digest or configuration.
 * Logs: `out_dir/log.csv` (epoch, step, train_loss, val_loss): a row every `log_every`
@@ -54,21 +60,18 @@ from baselines.common.checkpoint import (
     read_checkpoint,
     save_checkpoint,
 )
-from baselines.common.options import check_training_choices
+from baselines.common.options import TrainingOptions
 from harness.jsonvalues import differing_keys, jsonable, parameters_digest
 from harness.progress import progress_enabled
 
-__all__ = ["LOG_COLUMNS", "TrainResult", "TrainerConfig", "TrainingError", "seed_everything",
-           "to_device", "train"]
+__all__ = ["LOG_COLUMNS", "TrainResult", "TrainingError", "TrainingRun", "seed_everything",
+           "to_device", "train", "train_method"]
 
 LOG_COLUMNS = ("epoch", "step", "train_loss", "val_loss")
-# TrainerConfig fields that may change between a checkpoint and its resumption: more epochs
-# is what resuming is for; the others change how, not what, is computed (another device
-# resumes correctly, though not bit for bit).
+# trainer config fields that may change between a checkpoint and its resumption: more
+# epochs is what resuming is for; the others change how, not what, is computed (another
+# device resumes correctly, though not bit for bit).
 RESUMABLE_CHANGES = frozenset({"epochs", "device", "num_workers", "progress"})
-# options that older checkpoints' configs lack, with the value they trained with: the
-# trainer's, and methods' later options (Deng's place_conditioning and place_loss)
-LATER_DEFAULTS = {"lr_schedule": "constant", "place_conditioning": "none", "place_loss": "bce"}
 
 LossFn = Callable[[torch.nn.Module, Any], torch.Tensor]
 
@@ -79,42 +82,31 @@ class TrainingError(RuntimeError, ValueError):
 
 
 @dataclass(frozen=True)
-class TrainerConfig:
-    """How to train; the method's own hyper-parameters go in `model_config`.
-
-    epochs: total epochs (a resume trains the missing ones). batch_size, lr, weight_decay:
-    AdamW, its learning rate following `lr_schedule`. seed: see the module docstring. device: "cpu",
-    "cuda" or "auto" (CUDA when available). amp: mixed precision, used on CUDA only.
-    lr_schedule: "constant" (lr throughout) or "cosine" (lr decayed to 0 along a half
-    cosine over the run's epochs x steps per epoch, set at every step from the step alone,
-    so a resume with the same `epochs` continues the same curve; one with more epochs
-    follows the longer curve from where it is).
-    num_workers: DataLoader workers (0 = in process). log_every: steps per CSV/TensorBoard
-    row. grad_clip: max gradient norm, or None. progress: show the tqdm bar.
-    keep_epoch_checkpoints: also keep `checkpoints/epoch-N` for every epoch.
+class TrainingRun:
+    """How this run executes, beside the method's `TrainingOptions` (what it trains):
+    seed (see the module docstring), device ("cpu", "cuda" or "auto": CUDA when
+    available), amp (mixed precision, used on CUDA only), log_every (steps per
+    CSV/TensorBoard row), progress (the tqdm bar) and keep_epoch_checkpoints (also keep
+    `checkpoints/epoch-N` for every epoch). The defaults are what `harness train` uses.
     """
 
-    epochs: int = 10
-    batch_size: int = 32
-    lr: float = 1e-4
-    weight_decay: float = 0.0
     seed: int = 0
     device: str = "auto"
     amp: bool = True
-    num_workers: int = 0
-    log_every: int = 50
-    grad_clip: float | None = None
-    lr_schedule: str = "constant"
+    log_every: int = 20
     progress: bool = True
     keep_epoch_checkpoints: bool = False
 
     def __post_init__(self) -> None:
         if self.device not in ("cpu", "cuda", "auto"):
             raise ValueError(f"device must be 'cpu', 'cuda' or 'auto' (got {self.device!r})")
-        for name in ("epochs", "batch_size", "log_every"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be at least 1 (got {getattr(self, name)})")
-        check_training_choices(self.lr_schedule, self.num_workers)
+        if self.log_every < 1:
+            raise ValueError(f"log_every must be at least 1 (got {self.log_every})")
+
+
+def trainer_config(options: TrainingOptions, run: TrainingRun) -> dict[str, Any]:
+    """The checkpoint's "trainer" config: the options the trainer reads and the run's."""
+    return jsonable({**options.trainer_options(), **asdict(run)}, "trainer config")
 
 
 @dataclass(frozen=True)
@@ -189,7 +181,7 @@ def _resolve_device(name: str) -> torch.device:
     if name == "auto":
         name = "cuda" if torch.cuda.is_available() else "cpu"
     if name == "cuda" and not torch.cuda.is_available():
-        raise TrainingError("TrainerConfig.device is 'cuda' but torch sees no CUDA device")
+        raise TrainingError("TrainingRun.device is 'cuda' but torch sees no CUDA device")
     return torch.device(name)
 
 
@@ -261,31 +253,32 @@ class _Logger:
             self.tb.close()
 
 
-def _resume_identity(trainer: dict[str, Any], model: Any) -> dict[str, Any]:
+def _resume_identity(trainer: dict[str, Any], model: Any,
+                     later: Mapping[str, Any]) -> dict[str, Any]:
     """What must match to resume: the configs less RESUMABLE_CHANGES, also where a method's
-    own config mirrors one of them (BiFold's config holds `epochs` and passes it on)."""
+    own config mirrors one of them (every method config holds `epochs`), and less the
+    `later` options (TrainingOptions.later_options) at their defaults: a checkpoint that
+    lacks one trained the same way, so both must compare equal."""
+    def later_default(key: str, value: Any) -> bool:
+        return key in later and later[key] == value
+
     kept = {k: v for k, v in trainer.items()
-            if k not in RESUMABLE_CHANGES and not _later_default(k, v)}
+            if k not in RESUMABLE_CHANGES and not later_default(k, v)}
     if isinstance(model, dict):
         model = {k: v for k, v in model.items()
                  if not (k in RESUMABLE_CHANGES and trainer.get(k) == v)
-                 and not _later_default(k, v)}
+                 and not later_default(k, v)}
     return {"trainer": kept, "model": model}
 
 
-def _later_default(key: str, value: Any) -> bool:
-    """An option added after checkpoints were written, at its default: a checkpoint that
-    lacks it trained the same way, so both must compare equal."""
-    return key in LATER_DEFAULTS and LATER_DEFAULTS[key] == value
-
-
-def _check_resumable(info: Any, config: dict[str, Any], data_digest: str) -> None:
+def _check_resumable(info: Any, config: dict[str, Any], data_digest: str,
+                     later: Mapping[str, Any]) -> None:
     if info.data_digest != data_digest:
         raise TrainingError(f"cannot resume {info.path}: it was trained on data "
                             f"{info.data_digest[:16]}, this run has {data_digest[:16]} "
                             f"(use a new out_dir or resume=False)")
-    stored = _resume_identity(info.config.get("trainer", {}), info.config.get("model"))
-    wanted = _resume_identity(config["trainer"], config["model"])
+    stored = _resume_identity(info.config.get("trainer", {}), info.config.get("model"), later)
+    wanted = _resume_identity(config["trainer"], config["model"], later)
     diff = differing_keys(stored, wanted)
     if diff:
         raise TrainingError(f"cannot resume {info.path}: config differs in "
@@ -298,7 +291,7 @@ def _amp_dtype(device: torch.device, enabled: bool) -> torch.dtype | None:
     return torch.bfloat16 if torch.cuda.is_bf16_supported() else torch.float16
 
 
-def _loader(dataset: Dataset, config: TrainerConfig, shuffle: bool, device: torch.device,
+def _loader(dataset: Dataset, config: TrainingOptions, shuffle: bool, device: torch.device,
             generator: torch.Generator, collate_fn: Callable | None) -> DataLoader:
     return DataLoader(dataset, batch_size=config.batch_size, shuffle=shuffle,
                       num_workers=config.num_workers, generator=generator,
@@ -322,8 +315,9 @@ def _validate(model: torch.nn.Module, loss_fn: LossFn, loader: DataLoader,
 
 
 def train(model: torch.nn.Module, loss_fn: LossFn, train_dataset: Dataset,
-          val_dataset: Dataset | None, config: TrainerConfig, out_dir: str | os.PathLike,
-          data_digest: str, *, model_config: Mapping[str, Any] | None = None,
+          val_dataset: Dataset | None, config: TrainingOptions, out_dir: str | os.PathLike,
+          data_digest: str, *, run: TrainingRun | None = None,
+          model_config: Mapping[str, Any] | None = None,
           resume: bool = False, collate_fn: Callable | None = None) -> TrainResult:
     """Train `model` for `config.epochs` epochs (see the module docstring).
 
@@ -337,13 +331,15 @@ def train(model: torch.nn.Module, loss_fn: LossFn, train_dataset: Dataset,
     """
     out = Path(out_dir)
     last = out / "checkpoints" / "last"
-    full_config = {"trainer": jsonable(asdict(config), "trainer config"),
+    run = run or TrainingRun()
+    later = type(config).later_defaults()
+    full_config = {"trainer": trainer_config(config, run),
                    "model": jsonable(dict(model_config or {}), "model_config")}
-    device = _resolve_device(config.device)
+    device = _resolve_device(run.device)
     model.to(device)
     optimizer = torch.optim.AdamW(model.parameters(), lr=config.lr,
                                   weight_decay=config.weight_decay)
-    amp = _amp_dtype(device, config.amp)
+    amp = _amp_dtype(device, run.amp)
     scaler = torch.amp.GradScaler("cuda", enabled=amp == torch.float16)
 
     start_epoch, history, resumed_from = 0, [], None
@@ -355,7 +351,7 @@ def train(model: torch.nn.Module, loss_fn: LossFn, train_dataset: Dataset,
             info = read_checkpoint(last)
         except CheckpointError as e:
             raise TrainingError(f"cannot resume: {e}") from e
-        _check_resumable(info, full_config, data_digest)
+        _check_resumable(info, full_config, data_digest, later)
         load_checkpoint(last, model, optimizer, map_location=device,
                         scaler=scaler if scaler.is_enabled() else None)
         start_epoch = resumed_from = info.epoch
@@ -375,7 +371,7 @@ def train(model: torch.nn.Module, loss_fn: LossFn, train_dataset: Dataset,
     try:
         with _deterministic(device.type == "cpu"):
             for epoch in range(start_epoch + 1, config.epochs + 1):
-                epoch_seed = _epoch_seed(config.seed, epoch)
+                epoch_seed = _epoch_seed(run.seed, epoch)
                 seed_everything(epoch_seed)
                 train_gen.manual_seed(epoch_seed)
                 val_gen.manual_seed(epoch_seed)
@@ -383,7 +379,8 @@ def train(model: torch.nn.Module, loss_fn: LossFn, train_dataset: Dataset,
                     if hasattr(dataset, "set_epoch"):
                         dataset.set_epoch(epoch)
                 train_loss = _train_epoch(model, loss_fn, optimizer, scaler, train_loader,
-                                          device, amp, config, epoch, steps_per_epoch, logger)
+                                          device, amp, config, run, epoch, steps_per_epoch,
+                                          logger)
                 val_loss = (None if val_loader is None
                             else _validate(model, loss_fn, val_loader, device, amp))
                 step = epoch * steps_per_epoch
@@ -393,7 +390,7 @@ def train(model: torch.nn.Module, loss_fn: LossFn, train_dataset: Dataset,
                 save_checkpoint(last, full_config, model, optimizer, epoch=epoch,
                                 data_digest=data_digest, extra=extra,
                                 scaler=scaler if scaler.is_enabled() else None)
-                if config.keep_epoch_checkpoints:
+                if run.keep_epoch_checkpoints:
                     save_checkpoint(out / "checkpoints" / f"epoch-{epoch}", full_config, model,
                                     optimizer, epoch=epoch, data_digest=data_digest,
                                     extra=extra,
@@ -406,7 +403,7 @@ def train(model: torch.nn.Module, loss_fn: LossFn, train_dataset: Dataset,
                        history=history)
 
 
-def scheduled_lr(config: TrainerConfig, step: int, steps_per_epoch: int) -> float:
+def scheduled_lr(config: TrainingOptions, step: int, steps_per_epoch: int) -> float:
     """The learning rate of training step `step` (1-based over the run). Computed from the
     step rather than kept in a torch LR scheduler, whose state a resume would have to
     restore and which could not follow a resume that changes `epochs`."""
@@ -418,13 +415,13 @@ def scheduled_lr(config: TrainerConfig, step: int, steps_per_epoch: int) -> floa
 
 def _train_epoch(model: torch.nn.Module, loss_fn: LossFn, optimizer: torch.optim.Optimizer,
                  scaler: torch.amp.GradScaler, loader: DataLoader, device: torch.device,
-                 amp: torch.dtype | None, config: TrainerConfig, epoch: int,
-                 steps_per_epoch: int, logger: _Logger) -> float:
+                 amp: torch.dtype | None, config: TrainingOptions, run: TrainingRun,
+                 epoch: int, steps_per_epoch: int, logger: _Logger) -> float:
     """One pass over `loader`; returns the sample-weighted mean training loss."""
     model.train()
     epoch_total, epoch_count = 0.0, 0
     window_total, window_steps = 0.0, 0
-    shown = config.progress and progress_enabled()  # `--no-progress` hides every method's bar
+    shown = run.progress and progress_enabled()  # `--no-progress` hides every method's bar
     bar = tqdm(loader, desc=f"epoch {epoch}/{config.epochs}", disable=not shown, leave=False,
                file=sys.stderr, dynamic_ncols=True)
     for i, batch in enumerate(bar, start=1):
@@ -449,7 +446,7 @@ def _train_epoch(model: torch.nn.Module, loss_fn: LossFn, optimizer: torch.optim
         epoch_count += n
         window_total += value
         window_steps += 1
-        if step % config.log_every == 0:
+        if step % run.log_every == 0:
             logger.step_row(epoch, step, window_total / window_steps)
             window_total, window_steps = 0.0, 0
         bar.set_postfix(loss=f"{value:.4g}")
@@ -457,18 +454,19 @@ def _train_epoch(model: torch.nn.Module, loss_fn: LossFn, optimizer: torch.optim
     return epoch_total / max(epoch_count, 1)
 
 
-
 def train_method(model: torch.nn.Module, loss_fn: LossFn, datasets: tuple[Dataset, Dataset],
-                 demos: Any, config: TrainerConfig, model_config: Mapping[str, Any],
-                 out_dir: str | os.PathLike) -> tuple[str, int]:
-    """What every learned method's `train_policy` does around `train`: resume in
-    `out_dir`, keyed by the demonstrations' parameters digest and `model_config`, validate
-    when the validation split has samples, then load the finished weights into `model`.
-    Returns (data digest, epochs completed), which the policy records."""
+                 demos: Any, config: TrainingOptions, run: TrainingRun,
+                 model_config: Mapping[str, Any], out_dir: str | os.PathLike
+                 ) -> tuple[str, int]:
+    """What every learned method's training does around `train`
+    (baselines/common/learned.py): resume in `out_dir`, keyed by the demonstrations'
+    parameters digest and `model_config`, validate when the validation split has samples,
+    then load the finished weights into `model`. Returns (data digest, epochs completed),
+    which the policy records."""
     train_dataset, val_dataset = datasets
     digest = parameters_digest(demos.parameters)
     result = train(model, loss_fn, train_dataset, val_dataset if len(val_dataset) else None,
-                   config, out_dir, data_digest=digest, model_config=model_config,
+                   config, out_dir, data_digest=digest, run=run, model_config=model_config,
                    resume=True)
     load_checkpoint(result.checkpoint, model)
     return digest, result.epochs_completed

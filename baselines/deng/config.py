@@ -8,6 +8,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 from baselines.common.options import (
     MINILM,
@@ -23,7 +24,9 @@ from baselines.common.options import (
 CLIP_TEXT = "openai/clip-vit-base-patch32"
 TEXT_TRAIN = ("frozen", "full")
 GRAPH_ENCODERS = ("end_to_end", "pretrained")
-ARMS = (1, 2)
+# one pick-and-place head, the right arm's: every task here is unimanual, and acting with
+# two arms is not implemented, so a config asking for them is refused when it is made
+ARMS = (1,)
 # "bce" is Deng et al.'s pick loss (their train.py: BCEWithLogits against a one-hot over the
 # sampled points), on the scale of the place heatmap's BCE; "cross_entropy" is a softmax
 # over the points, about 100 times larger than the place BCE, so it leaves the shared
@@ -53,14 +56,21 @@ class DengConfig(TrainingOptions, FusionOptions, TextOptions):
     loads its weights from `graph_encoder_path` (a safetensors file written by
     `baselines.deng.gnn.save_encoder`) and freezes them, as the paper did with its
     cloth-dynamics encoder.
-    arms: pick and place heads per arm; 1 acts with the right arm (the unimanual tasks).
+    arms: pick and place heads, one per arm; only 1 (the right arm: the unimanual tasks),
+    kept as a field so that checkpoints and run configs keep their keys.
     pick_loss: "bce" (Deng's: a sigmoid per valid point against the one-hot of the labelled
     point, averaged over the valid points) or "cross_entropy" (a softmax over the points).
     place_loss: "bce" (Deng's: a per-pixel BCE against the Gaussian target, averaged over the
     map) or "cross_entropy" (a softmax over the pixels against the normalised target).
     place_conditioning: "none" (Deng's) or "pick" (the place decoder also sees the picked
     point's token; see PLACE_CONDITIONINGS).
+
+    place_conditioning and place_loss came after the first checkpoints: one that lacks
+    them trained with their defaults (`later_options`, baselines/common/options.py).
     """
+
+    later_options: ClassVar[tuple[str, ...]] = (*TrainingOptions.later_options,
+                                                "place_conditioning", "place_loss")
 
     text_model: str = CLIP_TEXT
     text_train: str = "frozen"  # the paper froze CLIP
@@ -90,7 +100,9 @@ class DengConfig(TrainingOptions, FusionOptions, TextOptions):
         super().__post_init__()
         check_choice("text_train", self.text_train, TEXT_TRAIN)
         check_choice("graph_encoder", self.graph_encoder, GRAPH_ENCODERS)
-        check_choice("arms", self.arms, ARMS)
+        if self.arms not in ARMS:
+            raise ValueError(f"arms must be 1 (the right arm): acting with two arms is not "
+                             f"implemented (got {self.arms})")
         check_choice("pick_loss", self.pick_loss, PICK_LOSSES)
         check_choice("place_loss", self.place_loss, PLACE_LOSSES)
         check_choice("place_conditioning", self.place_conditioning, PLACE_CONDITIONINGS)

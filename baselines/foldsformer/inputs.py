@@ -1,6 +1,6 @@
 """What the network sees: the current depth and the subgoal frames as heights above the
 table, in one fixed-size stack. Training (baselines/foldsformer/data.py) and acting
-(baselines/foldsformer/policy.py) both build it here, so a model trains on exactly the
+(baselines/foldsformer/learner.py) both build it here, so a model trains on exactly the
 input it acts on.
 
     frames (1 + S, H, W) float32   slot 0 the current frame, slots 1..S the subgoals in
@@ -20,7 +20,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["frame_stack", "heights"]
+from harness.types import Observation
+
+__all__ = ["frame_stack", "heights", "observation_frames"]
 
 
 def heights(depth: np.ndarray, eye_height: float, scale_m: float) -> np.ndarray:
@@ -50,3 +52,12 @@ def frame_stack(depth: np.ndarray, subgoals: Sequence[np.ndarray], eye_height: f
             raise ValueError(f"subgoal {k - 1} is {np.shape(goal)}, the frame {shape}")
         frames[k] = heights(goal, eye_height, scale_m)
     return frames, np.arange(slots) < len(subgoals)
+
+
+def observation_frames(observations: Sequence[Observation], scale_m: float, slots: int
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """(frames (B, 1 + S, H, W), valid (B, S)) of observations, as training samples hold
+    them."""
+    stacks = [frame_stack(o.depth, list(o.subgoals), o.camera.eye_height, scale_m, slots)
+              for o in observations]
+    return np.stack([f for f, _ in stacks]), np.stack([v for _, v in stacks])

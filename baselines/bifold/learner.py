@@ -1,0 +1,30 @@
+"""BiFold's parts for the shared skeleton (baselines/common/learned.py): the network
+(model.py), its loss (loss.py), the shared samples as they are, and acting: one forward
+pass, then the shared read-out (baselines/common/readout.py)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from baselines.bifold.config import BiFoldConfig
+from baselines.bifold.inputs import observation_inputs
+from baselines.bifold.loss import loss_function
+from baselines.bifold.model import BiFoldModel
+from baselines.common.learner import Learner
+from baselines.common.readout import heatmap_actions, sigmoid_maps
+from harness.types import Observation
+
+
+def build_model(config: BiFoldConfig, context_frames: int, loading: bool) -> BiFoldModel:
+    return BiFoldModel(config, context_frames)
+
+
+def act(model: BiFoldModel, config: BiFoldConfig, observations: Sequence[Observation]):
+    rgb, ctx, valid = observation_inputs(observations, model.context_frames)
+    device = next(model.parameters()).device
+    logits = model(rgb.to(device), [o.instruction for o in observations], ctx.to(device),
+                   valid.to(device)).float().cpu()
+    return heatmap_actions(logits, observations), lambda: sigmoid_maps(logits[-1])
+
+
+LEARNER = Learner(name="bifold", model=build_model, loss=loss_function, act=act)

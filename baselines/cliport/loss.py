@@ -1,0 +1,48 @@
+"""CLIPort's loss: the attention's cross-entropy over the pixels, with the demonstrated
+pick's pixel as the one-hot label, plus the transport's cross-entropy over pixels x
+rotations, with the demonstrated place's pixel in the unrotated bin (the harness's
+actions carry no gripper yaw); the transport crops around the demonstrated pick, as
+CLIPort trains it. Each is summed over its classes and averaged over the batch (CLIPort
+found a mean over the classes to work equally well: a constant factor).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from baselines.cliport.config import CLIPortConfig
+from baselines.common.readout import RIGHT
+from baselines.common.trainer import LossFn
+
+
+def pixel_index(points_uv: torch.Tensor, height: int, width: int) -> torch.Tensor:
+    """(B, 2) (u, v) points -> (B,) row-major indices of the pixels holding them."""
+    cols = points_uv[:, 0].floor().long().clamp(0, width - 1)
+    rows = points_uv[:, 1].floor().long().clamp(0, height - 1)
+    return rows * width + cols
+
+
+def forward_batch(model: nn.Module, batch: dict[str, Any]
+                  ) -> tuple[torch.Tensor, torch.Tensor]:
+    """(pick (B, H, W), place (B, A, H, W)) logits, the transport around the labels' picks."""
+    return model(batch["rgb"], batch["height"], batch["instruction"],
+                 batch["pick_px"][:, RIGHT])
+
+
+def loss_function(config: CLIPortConfig) -> LossFn:
+    """Pick cross-entropy plus place cross-entropy on one-hot labels (module docstring)."""
+
+    def loss_fn(model: nn.Module, batch: dict[str, Any]) -> torch.Tensor:
+        pick, place = forward_batch(model, batch)
+        h, w = pick.shape[-2:]
+        pick_label = pixel_index(batch["pick_px"][:, RIGHT], h, w).to(pick.device)
+        # the unrotated bin comes first, so its pixel's index over (A, H, W) is the same
+        place_label = pixel_index(batch["place_px"][:, RIGHT], h, w).to(place.device)
+        return (F.cross_entropy(pick.flatten(1).float(), pick_label)
+                + F.cross_entropy(place.flatten(1).float(), place_label))
+
+    return loss_fn

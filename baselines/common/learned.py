@@ -1,0 +1,140 @@
+"""`LearnedMethod`: the one Method skeleton every learned baseline declares itself with.
+
+A method's `method.py` subclasses it with its config class, presets and the module of its
+`Learner` (baselines/common/learner.py: model builder, loss, sample view, act); this
+class does the rest the same way for all of them: build (untrained), train on the shared
+trainer (baselines/common/trainer.py), save, load and act in batches through
+`LearnedPolicy` (baselines/common/policy.py).
+
+Light at import (no torch): the `harness.methods` entry points name the method classes,
+and `harness list` must not pay for torch (tests/plugin_package/centre_plugin/
+tiny_heatmap.py is the pattern). The torch side is imported inside build / train / load.
+
+The config is typed from the command line's JSON object to the checkpoint: the harness
+hands `build` and `train` the resolved JSON object (harness/methods/config.py); it becomes
+the method's config class once, which is the `TrainingOptions` the trainer reads, and
+becomes JSON again only when written (`checkpoint_config`).
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import asdict
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, ClassVar
+
+from harness.methods.base import Method, Policy
+
+if TYPE_CHECKING:
+    from baselines.common.learner import Learner
+    from baselines.common.policy import LearnedPolicy
+
+CONTEXT_KEY = "context_frames"
+
+
+class LearnedMethod(Method):
+    """A trained network's method (module docstring).
+
+    A subclass declares `config_class`, `presets`, `learner` (the module path holding its
+    `LEARNER`) and, where they differ from Method's, `context_frames` and
+    `subgoal_frames`, which also shape its training samples. `checkpoint_context`: the
+    checkpoint config records `context_frames` beside the config (BiFold's, whose two
+    methods share one config class), and a loaded model takes it from there.
+    """
+
+    needs_training = True
+    batched = True
+    default_preset = "small"
+    learner: ClassVar[str] = ""
+    checkpoint_context: ClassVar[bool] = False
+
+    # -- the parts ------------------------------------------------------------------------
+
+    def parts(self) -> Learner:
+        """The method's Learner (imports torch)."""
+        return importlib.import_module(self.learner).LEARNER
+
+    def typed(self, config: dict[str, Any]) -> Any:
+        """The harness's JSON config as the method's config class."""
+        assert self.config_class is not None
+        return self.config_class(**config)
+
+    def checkpoint_config(self, config: Any, context_frames: int) -> dict[str, Any]:
+        """The JSON a checkpoint (and `describe()`) holds for `config`."""
+        stored = asdict(config)
+        if self.checkpoint_context:
+            stored[CONTEXT_KEY] = context_frames
+        return stored
+
+    def from_checkpoint(self, stored: dict[str, Any]) -> tuple[Any, int]:
+        """(config, context_frames) of a checkpoint config; options it lacks (written
+        before they existed) take their defaults."""
+        if not self.checkpoint_context:
+            return self.typed(stored), self.context_frames
+        config = {k: v for k, v in stored.items() if k != CONTEXT_KEY}
+        return self.typed(config), int(stored[CONTEXT_KEY])
+
+    def _model(self, config: Any, context_frames: int, seed: int, loading: bool = False):
+        from baselines.common.trainer import seed_everything
+
+        seed_everything(seed)  # the initial weights are drawn from `seed`
+        return self.parts().model(config, context_frames, loading)
+
+    def _policy(self, model: Any, config: Any, context_frames: int,
+                stored: dict[str, Any] | None = None, data_digest: str = "",
+                epoch: int = 0) -> LearnedPolicy:
+        from baselines.common.policy import LearnedPolicy
+
+        stored = self.checkpoint_config(config, context_frames) if stored is None else stored
+        return LearnedPolicy(self.parts(), model, config, stored, data_digest, epoch)
+
+    # -- Method ---------------------------------------------------------------------------
+
+    def build(self, config: dict[str, Any], seed: int) -> Policy:
+        """An untrained policy (random weights): for smoke tests and benchmarks."""
+        typed = self.typed(config)
+        return self._policy(self._model(typed, self.context_frames, seed), typed,
+                            self.context_frames)
+
+    def datasets(self, dataset: Any, config: Any, seed: int) -> tuple[Any, Any]:
+        """(train, validation) samples, split by episode, the shared augmentation on
+        train, in the method's view (`Learner.samples`)."""
+        from baselines.common.data import split_views
+
+        samples = self.parts().samples
+        view = (lambda base: base) if samples is None else (
+            lambda base: samples(base, config))
+        return split_views(dataset, view, augment=config.augment,
+                           val_fraction=config.val_fraction, seed=seed,
+                           context_frames=self.context_frames,
+                           with_subgoals=self.subgoal_frames)
+
+    def train(self, dataset: Any, config: dict[str, Any], out_dir: Path, seed: int,
+              device: str = "cpu") -> Policy:
+        """Train with the shared trainer; a killed training resumes from its last epoch."""
+        from baselines.common.policy import clear_text_caches
+        from baselines.common.trainer import TrainingRun, train_method
+
+        typed = self.typed(config)
+        frames = self.context_frames
+        model = self._model(typed, frames, seed)
+        digest, epochs = train_method(model, self.parts().loss(typed),
+                                      self.datasets(dataset, typed, seed), dataset, typed,
+                                      TrainingRun(seed=seed, device=device),
+                                      self.checkpoint_config(typed, frames), out_dir)
+        clear_text_caches(model)
+        return self._policy(model.cpu(), typed, frames, data_digest=digest, epoch=epochs)
+
+    def load(self, directory: str | Path, seed: int = 0) -> Policy:
+        """Rebuild a policy saved by `LearnedPolicy.save` (a run's `checkpoint/`)."""
+        from baselines.common.checkpoint import load_checkpoint, read_checkpoint
+        from baselines.common.policy import POLICY_DIR, clear_text_caches
+
+        path = Path(directory) / POLICY_DIR
+        info = read_checkpoint(path)
+        config, frames = self.from_checkpoint(info.config)
+        model = self._model(config, frames, 0, loading=True)
+        load_checkpoint(path, model)
+        clear_text_caches(model)
+        return self._policy(model, config, frames, dict(info.config), info.data_digest,
+                            info.epoch)

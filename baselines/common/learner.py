@@ -1,0 +1,48 @@
+"""What a learned method supplies to the shared skeleton (baselines/common/learned.py): its
+network, its loss, its view of the shared training samples and how it acts.
+
+Each method's `learner.py` holds one `Learner` named `LEARNER`; its `method.py` names that
+module, so that the light Method class imports none of torch until a model is needed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Generic, TypeVar
+
+from torch import nn
+from torch.utils.data import Dataset
+
+from baselines.common.data import DemoTorchDataset
+from baselines.common.readout import Maps
+from baselines.common.trainer import LossFn
+from harness.types import Action, Observation
+
+C = TypeVar("C")  # the method's config dataclass (a TrainingOptions)
+
+# (model, config, observations) -> (one action per observation, the last one's maps)
+Act = Callable[[Any, Any, Sequence[Observation]], tuple[list[Action], Callable[[], Maps]]]
+
+
+@dataclass(frozen=True)
+class Learner(Generic[C]):
+    """The torch side of a learned method.
+
+    name: the policy's name in `describe()`.
+    model(config, context_frames, loading): the network, its initial weights drawn from
+    torch's global RNG (the skeleton seeds it first); `loading` is True when a checkpoint's
+    weights go in next (Deng's pretrained graph encoder is then not read from its file).
+    loss(config): `loss_fn(model, batch)` for the shared trainer.
+    samples(base, config): the method's per-sample view of the shared DemoTorchDataset
+    (baselines/common/data.py `SampleView`); None trains on the shared samples as they are.
+    act(model, config, observations): ONE forward pass for all the observations, in eval
+    mode without gradient, then the read-out (baselines/common/readout.py); returns the
+    actions and a function giving the last observation's picture maps.
+    """
+
+    name: str
+    model: Callable[[C, int, bool], nn.Module]
+    loss: Callable[[C], LossFn]
+    act: Act
+    samples: Callable[[DemoTorchDataset, C], Dataset] | None = None

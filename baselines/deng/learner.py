@@ -1,0 +1,67 @@
+"""Deng et al.'s parts for the shared skeleton (baselines/common/learned.py): the network
+(model.py), its loss (loss.py), its samples (data.py), and acting: one forward pass, then
+the pick is the most likely sampled point, mapped back to a pixel through the
+observation's camera (and onto the cloth mask), the place the argmax of the place
+heatmap, unconstrained."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+
+from baselines.common.heatmaps import argmax_pixels, pixel_softmax
+from baselines.common.learner import Learner
+from baselines.common.readout import Maps
+from baselines.deng.config import DengConfig
+from baselines.deng.data import DengSamples, graph_inputs
+from baselines.deng.loss import loss_function
+from baselines.deng.model import DengModel
+from baselines.deng.points import points_to_pixels, snap_to_mask
+from harness.types import Action, Observation
+
+
+def build_model(config: DengConfig, context_frames: int, loading: bool) -> DengModel:
+    """A loaded model's pretrained graph encoder comes from its checkpoint, not its file."""
+    return DengModel(config, load_pretrained=not loading)
+
+
+def picture_maps(config: DengConfig, observation: Observation, points: np.ndarray,
+                 valid: np.ndarray, pick: torch.Tensor, place: torch.Tensor) -> Maps:
+    """Pick probabilities splatted at the points' pixels, and the place map as trained: a
+    sigmoid per pixel, or a softmax over the pixels with `place_loss` "cross_entropy"."""
+    h, w = observation.depth.shape
+    pick_map = np.zeros((h, w), np.float32)
+    probs = torch.softmax(pick, 0).numpy()
+    uv = points_to_pixels(points[valid], observation.camera).astype(int)
+    np.maximum.at(pick_map, (uv[:, 1], uv[:, 0]), probs[valid])
+    if config.place_loss == "cross_entropy":
+        place_map = pixel_softmax(place)
+    else:
+        place_map = torch.sigmoid(place)
+    return {"pick": pick_map, "place": place_map.numpy()}
+
+
+def act(model: DengModel, config: DengConfig, observations: Sequence[Observation]):
+    graphs = [graph_inputs(o.depth, o.mask, o.camera, config) for o in observations]
+    depth, points, valid = (torch.from_numpy(np.stack(part)) for part in zip(*graphs))
+    device = next(model.parameters()).device
+    pick, place = model(depth.to(device), points.to(device), valid.to(device),
+                        [o.instruction for o in observations])
+    pick, place = pick[:, 0].float().cpu(), place[:, 0].float().cpu()
+    targets = argmax_pixels(place)
+    actions = []
+    for i, observation in enumerate(observations):
+        node = int(torch.argmax(pick[i]))
+        uv = snap_to_mask(points_to_pixels(graphs[i][1][node], observation.camera),
+                          observation.mask)
+        actions.append(Action.single((float(uv[0]), float(uv[1])),
+                                     tuple(map(float, targets[i]))))
+    last = len(observations) - 1
+    return actions, lambda: picture_maps(config, observations[last], graphs[last][1],
+                                         graphs[last][2], pick[last], place[last])
+
+
+LEARNER = Learner(name="deng", model=build_model, loss=loss_function, act=act,
+                  samples=DengSamples)

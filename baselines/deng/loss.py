@@ -1,0 +1,72 @@
+"""Deng et al.'s loss: the pick's loss over each sample's valid points (the label is the
+point nearest the demonstrated pick; Deng's BCE against its one-hot by default, or a
+cross-entropy) plus the place heatmap's loss against the shared Gaussian target (sigma
+5 px; Deng's per-pixel BCE by default, or a cross-entropy over the pixels), for the
+acting (right) arm."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from baselines.common.heatmaps import gaussian_targets, heatmap_cross_entropy
+from baselines.common.readout import RIGHT
+from baselines.common.trainer import LossFn
+from baselines.deng.config import DengConfig
+
+
+def forward_batch(model: nn.Module, batch: dict[str, Any]) -> tuple[torch.Tensor, torch.Tensor]:
+    """The model on a training batch; a pick-conditioned place sees the labelled pick
+    (teacher forcing), so that it learns where to place from the right corner."""
+    labels = batch["pick_node"][:, [RIGHT]]
+    return model(batch["depth_input"], batch["points"], batch["points_valid"],
+                 batch["instruction"], pick_nodes=labels)
+
+
+def pick_loss(logits: torch.Tensor, labels: torch.Tensor, valid: torch.Tensor,
+              kind: str) -> torch.Tensor:
+    """(B,) pick loss of (B, N) point logits against (B,) labelled point indices.
+
+    "bce" is Deng et al.'s (their train.py): a sigmoid per point against the one-hot of the
+    labelled point, averaged over the sample's valid points, so that it is on the scale of
+    the place heatmap's BCE (both are a mean of per-element BCEs with one small positive
+    region). "cross_entropy" is a softmax over the points; padded points carry -1e4
+    logits, so they take no probability mass.
+    """
+    logits = logits.float()
+    if kind == "cross_entropy":
+        return F.cross_entropy(logits, labels, reduction="none")
+    one_hot = F.one_hot(labels, logits.shape[-1]).to(logits.dtype)
+    per_point = F.binary_cross_entropy_with_logits(logits, one_hot, reduction="none")
+    weights = valid.to(logits.dtype)
+    return (per_point * weights).sum(-1) / weights.sum(-1).clamp(min=1)
+
+
+def place_loss(logits: torch.Tensor, targets: torch.Tensor, kind: str) -> torch.Tensor:
+    """(B,) place loss of (B, H, W) heatmap logits against (B, H, W) Gaussian targets:
+    "bce" is Deng et al.'s per-pixel BCE averaged over the map, "cross_entropy" a softmax
+    over the pixels (baselines/common/heatmaps.py `heatmap_cross_entropy`)."""
+    if kind == "cross_entropy":
+        return heatmap_cross_entropy(logits, targets)
+    return F.binary_cross_entropy_with_logits(logits, targets, reduction="none").mean((-2, -1))
+
+
+def loss_function(config: DengConfig) -> LossFn:
+    """pick_weight * pick loss over points + place loss of the heatmap, averaged over the
+    samples (the one head is the right arm's, DengConfig.arms)."""
+
+    def loss_fn(model: nn.Module, batch: dict[str, Any]) -> torch.Tensor:
+        pick, place = forward_batch(model, batch)
+        h, w = place.shape[-2:]
+        valid = batch["points_valid"].to(pick.device, torch.bool)
+        labels = batch["pick_node"][:, RIGHT].to(pick.device)
+        target = gaussian_targets(batch["place_px"][:, RIGHT].cpu(), h, w, config.sigma_px)
+        target = target.to(place.device, place.dtype)
+        picked = pick_loss(pick[:, 0], labels, valid, config.pick_loss)
+        placed = place_loss(place[:, 0], target, config.place_loss)
+        return place.new_zeros(()) + (config.pick_weight * picked + placed).mean()
+
+    return loss_fn
