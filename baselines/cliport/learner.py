@@ -42,7 +42,7 @@ def act(model: CLIPortModel, config: CLIPortConfig, observations: Sequence[Obser
     pick_logits = model.pick_logits(enc).float().cpu()
     picks = argmax_pixels(pick_logits, masks_of(observations))
     place_logits = model.place_logits(enc, picks.to(device)).float().cpu()
-    a, h, w = place_logits.shape[1:]
+    h, w = place_logits.shape[-2:]
     actions = []
     for pick, place in zip(picks, place_logits, strict=True):
         index = int(place.argmax())  # the first maximum, row-major over (A, H, W)

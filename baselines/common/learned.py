@@ -74,7 +74,8 @@ class LearnedMethod(Method):
         config = {k: v for k, v in stored.items() if k != CONTEXT_KEY}
         return self.typed(config), int(stored[CONTEXT_KEY])
 
-    def _model(self, config: Any, context_frames: int, seed: int, loading: bool = False):
+    def new_model(self, config: Any, context_frames: int, seed: int, loading: bool = False):
+        """The network, its initial weights drawn from `seed` (imports torch)."""
         from baselines.common.trainer import seed_everything
 
         seed_everything(seed)  # the initial weights are drawn from `seed`
@@ -93,7 +94,7 @@ class LearnedMethod(Method):
     def build(self, config: dict[str, Any], seed: int) -> Policy:
         """An untrained policy (random weights): for smoke tests and benchmarks."""
         typed = self.typed(config)
-        return self._policy(self._model(typed, self.context_frames, seed), typed,
+        return self._policy(self.new_model(typed, self.context_frames, seed), typed,
                             self.context_frames)
 
     def datasets(self, dataset: Any, config: Any, seed: int) -> tuple[Any, Any]:
@@ -117,7 +118,7 @@ class LearnedMethod(Method):
 
         typed = self.typed(config)
         frames = self.context_frames
-        model = self._model(typed, frames, seed)
+        model = self.new_model(typed, frames, seed)
         digest, epochs = train_method(model, self.parts().loss(typed),
                                       self.datasets(dataset, typed, seed), dataset, typed,
                                       TrainingRun(seed=seed, device=device),
@@ -133,7 +134,7 @@ class LearnedMethod(Method):
         path = Path(directory) / POLICY_DIR
         info = read_checkpoint(path)
         config, frames = self.from_checkpoint(info.config)
-        model = self._model(config, frames, 0, loading=True)
+        model = self.new_model(config, frames, 0, loading=True)
         load_checkpoint(path, model)
         clear_text_caches(model)
         return self._policy(model, config, frames, dict(info.config), info.data_digest,

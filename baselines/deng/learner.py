@@ -45,7 +45,7 @@ def picture_maps(config: DengConfig, observation: Observation, points: np.ndarra
 
 def act(model: DengModel, config: DengConfig, observations: Sequence[Observation]):
     graphs = [graph_inputs(o.depth, o.mask, o.camera, config) for o in observations]
-    depth, points, valid = (torch.from_numpy(np.stack(part)) for part in zip(*graphs))
+    depth, points, valid = (torch.from_numpy(np.stack(part)) for part in zip(*graphs, strict=True))
     device = next(model.parameters()).device
     pick, place = model(depth.to(device), points.to(device), valid.to(device),
                         [o.instruction for o in observations])

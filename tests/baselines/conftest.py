@@ -4,6 +4,7 @@ no conftest on the import path, so test modules cannot import them by name):
     import_rules   the import rule of baselines/common/__init__.py, checked in a fresh
                    interpreter (tests/baselines/*/test_imports.py)
     one_step       one AdamW step on a fixed batch: the loss before and after it
+    offline        no hub and no network: any connection attempt fails the test
 
 No torch at import: the tests that need it skip themselves where it is missing.
 """
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import json
 import pkgutil
+import socket
 import subprocess
 import sys
 from collections.abc import Callable
@@ -83,3 +85,19 @@ def one_training_step(model: Any, loss_fn: Callable[[Any, Any], Any], batch: Any
 @pytest.fixture(scope="session")
 def one_step() -> Callable[..., tuple[float, float]]:
     return one_training_step
+
+
+@pytest.fixture
+def offline(monkeypatch):
+    """No hub, and no network at all: any connection attempt fails the test."""
+    monkeypatch.setenv("HF_HUB_OFFLINE", "1")
+    monkeypatch.setenv("TRANSFORMERS_OFFLINE", "1")
+    import huggingface_hub.constants
+
+    monkeypatch.setattr(huggingface_hub.constants, "HF_HUB_OFFLINE", True)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError(f"network access while offline: {args}")
+
+    monkeypatch.setattr(socket.socket, "connect", refuse)
+    monkeypatch.setattr(socket, "create_connection", refuse)

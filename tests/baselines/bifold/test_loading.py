@@ -4,7 +4,6 @@ LoRA on the attention query and value projections."""
 
 from __future__ import annotations
 
-import socket
 import warnings
 from collections import Counter
 
@@ -21,22 +20,6 @@ from harness.methods.registry import get_method  # noqa: E402
 
 OWN = ("text_token", "image_token", "frame_pos", "vision_proj.", "text_proj.", "fusion.",
        "norm.", "pick.", "place.")  # the method's own parameters, all trained
-
-
-@pytest.fixture
-def offline(monkeypatch):
-    """No hub, and no network at all: any connection attempt fails the test."""
-    monkeypatch.setenv("HF_HUB_OFFLINE", "1")
-    monkeypatch.setenv("TRANSFORMERS_OFFLINE", "1")
-    import huggingface_hub.constants
-
-    monkeypatch.setattr(huggingface_hub.constants, "HF_HUB_OFFLINE", True)
-
-    def refuse(*args, **kwargs):
-        raise AssertionError(f"network access while offline: {args}")
-
-    monkeypatch.setattr(socket.socket, "connect", refuse)
-    monkeypatch.setattr(socket, "create_connection", refuse)
 
 
 def _lora_config(directory) -> dict:

@@ -15,17 +15,19 @@ pytest.importorskip("safetensors")
 
 from torch.utils.data import TensorDataset  # noqa: E402
 
+from baselines.common import trainer  # noqa: E402
 from baselines.common.checkpoint import read_checkpoint  # noqa: E402
-from baselines.common.trainer import (  # noqa: E402
-    TrainerConfig,
-    TrainingError,
-    seed_everything,
-    train,
-)
+from baselines.common.options import TrainingOptions  # noqa: E402
+from baselines.common.trainer import TrainingError, TrainingRun, seed_everything  # noqa: E402
 from harness.progress import progress_hidden  # noqa: E402
 
-CONFIG = TrainerConfig(epochs=2, batch_size=8, lr=1e-2, seed=3, device="cpu", log_every=2,
-                       progress=False)
+CONFIG = TrainingOptions(epochs=2, batch_size=8, lr=1e-2)
+RUN = TrainingRun(seed=3, device="cpu", log_every=2, progress=False)
+
+
+def train(*args, run: TrainingRun = RUN, **kw):
+    """The trainer with this module's TrainingRun unless a test gives its own."""
+    return trainer.train(*args, run=run, **kw)
 
 
 def _data():
@@ -114,7 +116,7 @@ def test_logs_checkpoint_and_progress(uninterrupted, capsys):
 
 def test_progress_bar_and_determinism_setting_restored(tmp_path, capsys):
     assert not torch.are_deterministic_algorithms_enabled()
-    _run(tmp_path, replace(CONFIG, epochs=1, progress=True))
+    _run(tmp_path, replace(CONFIG, epochs=1), run=replace(RUN, progress=True))
     assert "epoch 1/1" in capsys.readouterr().err
     assert not torch.are_deterministic_algorithms_enabled()
 
@@ -183,7 +185,7 @@ def test_more_epochs_resume_also_where_the_method_config_mirrors_them(tmp_path):
 @pytest.mark.parametrize("hidden", [False, True])
 def test_no_progress_hides_the_bar_of_a_method_that_asked_for_one(tmp_path, capsys, hidden):
     with progress_hidden(hidden):  # what `harness ... --no-progress` wraps its work in
-        _run(tmp_path, replace(CONFIG, epochs=1, progress=True))
+        _run(tmp_path, replace(CONFIG, epochs=1), run=replace(RUN, progress=True))
     assert ("epoch 1/1" in capsys.readouterr().err) is not hidden
 
 

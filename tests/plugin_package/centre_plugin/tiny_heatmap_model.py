@@ -13,7 +13,8 @@ from torch import nn
 from baselines.common.checkpoint import load_checkpoint, read_checkpoint, save_checkpoint
 from baselines.common.data import DemoTorchDataset
 from baselines.common.heatmaps import argmax_pixels, gaussian_targets
-from baselines.common.trainer import TrainerConfig, seed_everything, train
+from baselines.common.options import TrainingOptions
+from baselines.common.trainer import TrainingRun, seed_everything, train
 from centre_plugin.tiny_heatmap import TinyHeatmapConfig
 from harness.jsonvalues import parameters_digest
 from harness.methods.base import Policy
@@ -57,10 +58,11 @@ def train_policy(dataset: Any, config: TinyHeatmapConfig, out_dir: Path, seed: i
     common = dict(context_frames=0, seed=seed, val_fraction=config.val_fraction)
     train_ds = DemoTorchDataset(dataset, augment=config.augment, split="train", **common)
     val_ds = DemoTorchDataset(dataset, augment=False, split="val", **common)
-    trainer = TrainerConfig(epochs=config.epochs, batch_size=config.batch_size, lr=config.lr,
-                            seed=seed, device=device, progress=False, log_every=1000)
-    result = train(model, _loss(config), train_ds, val_ds if len(val_ds) else None, trainer,
-                   out_dir, data_digest=parameters_digest(dataset.parameters),
+    options = TrainingOptions(epochs=config.epochs, batch_size=config.batch_size,
+                              lr=config.lr)
+    run = TrainingRun(seed=seed, device=device, progress=False, log_every=1000)
+    result = train(model, _loss(config), train_ds, val_ds if len(val_ds) else None, options,
+                   out_dir, data_digest=parameters_digest(dataset.parameters), run=run,
                    model_config=asdict(config), resume=True)
     load_checkpoint(result.checkpoint, model)
     return HeatmapPolicy(model, asdict(config), parameters_digest(dataset.parameters),

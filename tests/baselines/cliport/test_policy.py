@@ -5,7 +5,6 @@ through the registered method's code path. The `tiny` preset throughout."""
 
 from __future__ import annotations
 
-import socket
 import subprocess
 import sys
 from dataclasses import asdict, replace
@@ -132,22 +131,6 @@ def test_save_and_load_give_identical_outputs(tmp_path):
 
 
 # -- CLIP from a local directory, offline -------------------------------------------------
-
-
-@pytest.fixture
-def offline(monkeypatch):
-    """No hub, and no network at all: any connection attempt fails the test."""
-    monkeypatch.setenv("HF_HUB_OFFLINE", "1")
-    monkeypatch.setenv("TRANSFORMERS_OFFLINE", "1")
-    import huggingface_hub.constants
-
-    monkeypatch.setattr(huggingface_hub.constants, "HF_HUB_OFFLINE", True)
-
-    def refuse(*args, **kwargs):
-        raise AssertionError(f"network access while offline: {args}")
-
-    monkeypatch.setattr(socket.socket, "connect", refuse)
-    monkeypatch.setattr(socket, "create_connection", refuse)
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,28 @@
+"""act_batch runs one forward pass for all the observations waiting and gives, bit for
+bit, the actions of acting on each alone (harness/methods/base.py: results may not depend
+on --workers); baselines/common/policy.py says how."""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+
+import numpy as np
+import pytest
+
+pytest.importorskip("torch")
+pytest.importorskip("transformers")
+
+from baselines.bifold.method import BiFoldMethod
+from baselines.common.synthetic import observations
+
+
+def test_batch_of_eight_acts_as_eight_batches_of_one():
+    method = BiFoldMethod()
+    config = asdict(method.presets["tiny"])
+    obs = observations(8, seed=3)
+    alone = method.build(config, seed=0)
+    one_at_a_time = [alone.act_batch([o])[0] for o in obs]
+    together = method.build(config, seed=0)
+    assert together.act_batch(obs) == one_at_a_time
+    for key in ("pick", "place"):  # the last observation's maps: the same logits
+        assert np.array_equal(together.last_heatmaps()[key], alone.last_heatmaps()[key])
