@@ -8,7 +8,7 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("transformers")
 
 from baselines.bifold.config import PRESETS, BiFoldConfig  # noqa: E402
-from baselines.bifold.training import build_model  # noqa: E402
+from baselines.bifold.method import BiFoldMethod  # noqa: E402
 from baselines.common.decoder import decoder_channels  # noqa: E402
 
 
@@ -30,6 +30,10 @@ def test_forward_shapes(bf, frames):
         small = model(bf.rgb_batch(b, 0)[..., :96, :128], bf.INSTRUCTIONS,
                       bf.context_batch(b, frames, 1)[..., :96, :128], valid)
         assert small.shape == (b, 2, 96, 128)
+
+
+def build_model(config, context_frames, seed):
+    return BiFoldMethod().new_model(config, context_frames, seed)
 
 
 def test_the_context_variant_refuses_a_missing_context(bf):

@@ -8,8 +8,10 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("transformers")
 
-from baselines.bifold.training import RIGHT, build_model, loss_function  # noqa: E402
+from baselines.bifold.loss import loss_function  # noqa: E402
+from baselines.bifold.method import BiFoldMethod  # noqa: E402
 from baselines.common.heatmaps import gaussian_targets  # noqa: E402
+from baselines.common.readout import RIGHT  # noqa: E402
 
 
 @pytest.mark.parametrize("frames", [3, 0], ids=["bifold", "bifold_no_context"])
@@ -24,6 +26,10 @@ def test_one_training_step_lowers_the_loss_on_a_fixed_batch(bf, one_step, frames
     assert model.place.convs[-1].weight.grad.abs().sum() > 0
     assert all(p.grad is None for p in model.text.parameters())
     assert after < before
+
+
+def build_model(config, context_frames, seed):
+    return BiFoldMethod().new_model(config, context_frames, seed)
 
 
 def test_the_loss_is_bce_against_the_right_arms_gaussians(bf):

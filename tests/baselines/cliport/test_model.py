@@ -16,18 +16,17 @@ from dataclasses import replace  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from baselines.cliport.config import PRESETS, CLIPortConfig  # noqa: E402
+from baselines.cliport.loss import forward_batch, loss_function, pixel_index  # noqa: E402
 from baselines.cliport.method import CLIPortMethod  # noqa: E402
 from baselines.cliport.text import SentenceEncoder  # noqa: E402
-from baselines.cliport.training import (  # noqa: E402
-    RIGHT,
-    build_model,
-    forward_batch,
-    loss_function,
-    pixel_index,
-)
 from baselines.cliport.transport import correlate, query_crops, rotation_angles  # noqa: E402
 from baselines.common.heatmaps import rotated_crops  # noqa: E402
+from baselines.common.readout import RIGHT  # noqa: E402
 from harness.methods.config import resolve_config  # noqa: E402
+
+
+def build_model(config, seed):
+    return CLIPortMethod().new_model(config, 0, seed)
 
 SIZE = 64  # the observations' size here: the tiny preset's own image_size
 INSTRUCTIONS = ["Fold the top left corner to the centre.",

@@ -8,6 +8,7 @@ from __future__ import annotations
 import subprocess
 import sys
 from dataclasses import asdict, replace
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -19,12 +20,44 @@ from baselines.cliport.config import PRESETS, CLIPortConfig  # noqa: E402
 from baselines.cliport.data import CLIPortSamples  # noqa: E402
 from baselines.cliport.inputs import height_map, observation_batch  # noqa: E402
 from baselines.cliport.method import CLIPortMethod  # noqa: E402
-from baselines.cliport.training import build_policy, datasets, load_policy  # noqa: E402
 from baselines.common.data import DemoTorchDataset  # noqa: E402
+from baselines.common.heatmaps import argmax_pixels  # noqa: E402
 from harness.camera import Camera  # noqa: E402
 from harness.data import DatasetWriter, DemoDataset, DemoEpisode, DemoStep  # noqa: E402
 from harness.methods.registry import list_methods  # noqa: E402
 from harness.types import Observation  # noqa: E402
+
+
+def build_policy(config, seed=0):
+    return CLIPortMethod().build(asdict(config), seed)
+
+
+def load_policy(directory):
+    return CLIPortMethod().load(directory)
+
+
+def datasets(demos, config, seed):
+    return CLIPortMethod().datasets(demos, config, seed)
+
+
+def decide(policy, observation):
+    """The pick, place, rotation bin and both logit maps of one observation, as acting
+    computes them (baselines/cliport/learner.py)."""
+    inputs = observation_batch([observation])
+    model = policy.model
+    model.sentence.text.remember([observation.instruction])
+    with torch.no_grad():
+        enc = model.encode(inputs["rgb"], inputs["height"], [observation.instruction])
+        pick_logits = model.pick_logits(enc).float()
+        mask = torch.from_numpy(np.asarray(observation.mask, bool))[None]
+        pick = argmax_pixels(pick_logits, mask)
+        place_logits = model.place_logits(enc, pick)[0].float()
+    h, w = place_logits.shape[-2:]
+    index = int(place_logits.argmax())
+    rotation, row, col = index // (h * w), (index // w) % h, index % w
+    return SimpleNamespace(pick=tuple(map(float, pick[0])), place=(col + 0.5, row + 0.5),
+                           rotation=rotation, pick_logits=pick_logits[0],
+                           place_logits=place_logits)
 
 SIZE = 64
 CAMERA = Camera(width=SIZE, height=SIZE)
@@ -73,9 +106,9 @@ def _far_mask(pick_logits: torch.Tensor) -> np.ndarray:
 
 
 def test_the_pick_lands_on_the_mask_and_the_place_is_the_transports_argmax(policy):
-    free = policy.decide(observation())
+    free = decide(policy, observation())
     obs = observation(mask=_far_mask(free.pick_logits))
-    decision = policy.decide(obs)
+    decision = decide(policy, obs)
     action = policy.act(obs)
     (u, v), (pu, pv) = action.right.pick, action.right.place
     assert action.left is None and (u, v) == decision.pick
@@ -89,7 +122,7 @@ def test_the_pick_lands_on_the_mask_and_the_place_is_the_transports_argmax(polic
     # rotations, and the rotation bin is reported
     model = policy.model
     with torch.no_grad():
-        inputs = observation_batch(obs)
+        inputs = observation_batch([obs])
         enc = model.encode(inputs["rgb"], inputs["height"], [obs.instruction])
         place = model.place_logits(enc, torch.tensor([[u, v]]))[0]
     assert torch.equal(place, decision.place_logits)
@@ -118,15 +151,15 @@ def test_save_and_load_give_identical_outputs(tmp_path):
         for p in policy.model.parameters():
             p.add_(0.01 * torch.randn_like(p))
     obs = observation(INSTRUCTIONS[1], seed=3)
-    before = policy.decide(obs)
+    before = decide(policy, obs)
     policy.save(tmp_path)
     loaded = CLIPortMethod().load(tmp_path)
-    after = loaded.decide(obs)
+    after = decide(loaded, obs)
     assert torch.equal(after.pick_logits, before.pick_logits)
     assert torch.equal(after.place_logits, before.place_logits)
     assert loaded.act(obs) == policy.act(obs)
     assert load_policy(tmp_path).config == policy.config == asdict(TINY)
-    fresh = build_policy(TINY, seed=0).decide(obs)
+    fresh = decide(build_policy(TINY, seed=0), obs)
     assert not torch.equal(fresh.pick_logits, before.pick_logits)
 
 
@@ -190,9 +223,9 @@ def test_clip_loads_from_a_local_directory_offline(clip_dir, offline, tmp_path):
         assert torch.allclose(model.sentence(INSTRUCTIONS), expected, atol=1e-5)
     # and a checkpoint restores it, still offline, reading the same directory
     obs = observation(seed=2)
-    before = policy.decide(obs)
+    before = decide(policy, obs)
     policy.save(tmp_path)
-    again = load_policy(tmp_path).decide(obs)
+    again = decide(load_policy(tmp_path), obs)
     assert torch.equal(again.place_logits, before.place_logits)
     assert again.pick == before.pick
 
@@ -232,7 +265,7 @@ def test_samples_and_observations_share_one_input_function(demos):
     assert len(samples) == 6
     for i in (0, 5):
         sample, obs = samples[i], samples.base.observation(i)
-        acting = observation_batch(obs)
+        acting = observation_batch([obs])
         assert torch.equal(sample["rgb"], acting["rgb"][0])
         assert torch.equal(sample["height"], acting["height"][0])
         assert torch.allclose(sample["height"][torch.from_numpy(obs.mask)],

@@ -12,16 +12,32 @@ import pytest
 torch = pytest.importorskip("torch")
 
 from baselines.deng.config import PRESETS, DengConfig  # noqa: E402
+from baselines.deng.data import graph_inputs  # noqa: E402
 from baselines.deng.gnn import save_encoder  # noqa: E402
+from baselines.deng.loss import loss_function, pick_loss, place_loss  # noqa: E402
+from baselines.deng.method import DengMethod  # noqa: E402
 from baselines.deng.model import PADDED_LOGIT  # noqa: E402
-from baselines.deng.training import (  # noqa: E402
-    build_model,
-    build_policy,
-    loss_function,
-    pick_loss,
-    place_loss,
-)
 from harness.methods.registry import get_method  # noqa: E402
+
+
+def build_model(config, seed):
+    return DengMethod().new_model(config, 0, seed)
+
+
+def build_policy(config, seed=0):
+    return DengMethod().build(asdict(config), seed)
+
+
+def outputs(policy, observation):
+    """(points, valid, pick logits (arms, N), place logits (arms, H, W)) of one
+    observation, as acting computes them."""
+    depth, points, valid = graph_inputs(observation.depth, observation.mask,
+                                        observation.camera, policy.typed_config)
+    policy.model.text.remember([observation.instruction])
+    with torch.no_grad():
+        pick, place = policy.model(torch.from_numpy(depth)[None], torch.from_numpy(points)[None],
+                                   torch.from_numpy(valid)[None], [observation.instruction])
+    return points, valid, pick[0].float(), place[0].float()
 
 TINY = PRESETS["tiny"]
 
@@ -132,11 +148,11 @@ def test_the_place_cross_entropy_is_a_softmax_over_pixels_and_trains(dg, one_ste
 def test_save_and_load_give_identical_outputs(dg, tmp_path):
     policy = build_policy(TINY, 3)
     obs = dg.observation(*dg.square_cloth(100))
-    before = policy.outputs(obs)
+    before = outputs(policy, obs)
     action = policy.act(obs)
     policy.save(tmp_path)
     loaded = get_method("deng").load(tmp_path)
-    after = loaded.outputs(obs)
+    after = outputs(loaded, obs)
     assert torch.equal(before[2], after[2]) and torch.equal(before[3], after[3])
     assert loaded.act(obs) == action
     assert loaded.config == asdict(TINY)
@@ -160,7 +176,7 @@ def test_a_pretrained_graph_encoder_is_loaded_and_frozen(tmp_path):
     ({"graph_encoder": "frozen"}, "graph_encoder must be one of end_to_end, pretrained"),
     ({"graph_encoder": "pretrained"}, "needs graph_encoder_path"),
     ({"text_train": "lora"}, "text_train must be one of frozen, full"),
-    ({"arms": 3}, "arms must be one of 1, 2"),
+    ({"arms": 2}, "acting with two arms is not implemented"),
     ({"pick_loss": "focal"}, "pick_loss must be one of bce, cross_entropy"),
     ({"place_loss": "focal"}, "place_loss must be one of bce, cross_entropy"),
     ({"place_conditioning": "text"}, "place_conditioning must be one of none, pick"),

@@ -13,16 +13,35 @@ import pytest
 torch = pytest.importorskip("torch")
 
 from baselines.foldsformer.config import PRESETS, FoldsformerConfig  # noqa: E402
-from baselines.foldsformer.inputs import frame_stack, heights  # noqa: E402
-from baselines.foldsformer.method import FoldsformerMethod  # noqa: E402
-from baselines.foldsformer.training import (  # noqa: E402
-    build_model,
-    build_policy,
-    load_policy,
-    loss_function,
+from baselines.foldsformer.inputs import (  # noqa: E402
+    frame_stack,
+    heights,
+    observation_frames,
 )
+from baselines.foldsformer.loss import loss_function  # noqa: E402
+from baselines.foldsformer.method import FoldsformerMethod  # noqa: E402
 from harness.camera import Camera  # noqa: E402
 from harness.types import Observation  # noqa: E402
+
+
+def build_model(config, seed):
+    return FoldsformerMethod().new_model(config, 0, seed)
+
+
+def build_policy(config, seed=0):
+    return FoldsformerMethod().build(asdict(config), seed)
+
+
+def load_policy(directory):
+    return FoldsformerMethod().load(directory)
+
+
+def logits_of(policy, observation):
+    """(2, H, W) logits of one observation, as acting computes them."""
+    frames, valid = observation_frames([observation], policy.typed_config.height_scale_m,
+                                       policy.typed_config.subgoal_slots)
+    with torch.no_grad():
+        return policy.model(torch.from_numpy(frames), torch.from_numpy(valid))[0].float()
 
 TINY = PRESETS["tiny"]
 IMAGE = 224
@@ -108,15 +127,15 @@ def test_forward_shapes_follow_the_input_with_any_number_of_subgoals():
 def test_the_subgoal_frames_drive_the_prediction_and_empty_slots_do_not(policy):
     depth, mask = square_cloth(100)
     goals = subgoals(3)
-    base = policy.logits(observation(depth, mask, goals))
+    base = logits_of(policy, observation(depth, mask, goals))
     # an intermediate subgoal (it reaches the current frame through the temporal and
     # cross attention only) and the final one (also read by the decoders)
     for k in (0, 2):
         changed = list(goals)
         changed[k] = square_cloth(100, folded=60)[0]
-        other = policy.logits(observation(depth, mask, tuple(changed)))
+        other = logits_of(policy, observation(depth, mask, tuple(changed)))
         assert (other - base).abs().max() > 1e-3, f"subgoal {k} changed nothing"
-    assert (policy.logits(observation(depth, mask, goals[:2])) - base).abs().max() > 1e-3
+    assert (logits_of(policy, observation(depth, mask, goals[:2])) - base).abs().max() > 1e-3
     # what lies in an empty slot is masked out: noise there changes nothing
     frames, valid = frame_stack(depth, goals, 1.0, TINY.height_scale_m, TINY.subgoal_slots)
     noisy = frames.copy()
@@ -170,23 +189,23 @@ def test_the_loss_is_the_sum_of_the_two_gaussian_bces():
 def test_save_and_load_give_identical_outputs(tmp_path):
     policy = trained_looking(build_policy(TINY, seed=5), seed=1)
     obs = observation(*square_cloth(90), subgoals(4))
-    before = policy.logits(obs)
+    before = logits_of(policy, obs)
     action = policy.act(obs)
     policy.save(tmp_path)
     loaded = FoldsformerMethod().load(tmp_path)
-    assert torch.equal(loaded.logits(obs), before)
+    assert torch.equal(logits_of(loaded, obs), before)
     assert loaded.act(obs) == action
     assert loaded.config == load_policy(tmp_path).config == asdict(TINY)
-    assert not torch.equal(build_policy(TINY, seed=5).logits(obs), before)
+    assert not torch.equal(logits_of(build_policy(TINY, seed=5), obs), before)
     # the same seed builds the same network
-    assert torch.equal(build_policy(TINY, seed=5).logits(obs),
-                       build_policy(TINY, seed=5).logits(obs))
+    assert torch.equal(logits_of(build_policy(TINY, seed=5), obs),
+                       logits_of(build_policy(TINY, seed=5), obs))
 
 
 def test_the_pick_lands_on_the_cloth_mask(policy):
     depth, mask = square_cloth(100)
     goals = subgoals(3)
-    logits = policy.logits(observation(depth, mask, goals))
+    logits = logits_of(policy, observation(depth, mask, goals))
     row, col = divmod(int(logits[0].argmax()), IMAGE)
     # a small cloth in the quadrant opposite the unconstrained pick argmax
     far = np.zeros_like(mask)
@@ -201,7 +220,7 @@ def test_the_pick_lands_on_the_cloth_mask(policy):
     rows, cols = np.nonzero(far)
     assert (int(v) - row) ** 2 + (int(u) - col) ** 2 == ((rows - row) ** 2
                                                         + (cols - col) ** 2).min()
-    assert policy.logits(obs)[1, int(pv), int(pu)] == policy.logits(obs)[1].max()
+    assert logits_of(policy, obs)[1, int(pv), int(pu)] == logits_of(policy, obs)[1].max()
     maps = policy.last_heatmaps()
     assert maps["pick"].shape == maps["place"].shape == mask.shape
 
