@@ -7,18 +7,16 @@ This module is what the `harness.methods` entry points name, so it stays light.
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import ClassVar
 
 from baselines.bifold.config import PRESETS, BiFoldConfig
 from baselines.common.learned import LearnedMethod
 
 
-class BiFoldMethod(LearnedMethod):
+class BiFoldMethod(LearnedMethod, config=BiFoldConfig, presets=PRESETS,
+                   learner="baselines.bifold.learner"):
     description = "BiFold: SigLIP tokens + context keyframes, fusion transformer, heatmaps"
     context_frames: ClassVar[int] = 3
-    config_class = BiFoldConfig
-    presets: ClassVar[dict[str, Any]] = PRESETS
-    learner = "baselines.bifold.learner"
     checkpoint_context = True  # both methods share BiFoldConfig
 
 

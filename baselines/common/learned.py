@@ -3,7 +3,7 @@
 A method's `method.py` subclasses it with its config class, presets and the module of its
 `Learner` (baselines/common/learner.py: model builder, loss, sample view, act); this
 class does the rest the same way for all of them: build (untrained), train on the shared
-trainer (baselines/common/trainer.py), save, load and act in batches through
+trainer (baselines/common/trainer.py), save, load and act through
 `LearnedPolicy` (baselines/common/policy.py).
 
 Light at import (no torch): the `harness.methods` entry points name the method classes,
@@ -35,18 +35,40 @@ CONTEXT_KEY = "context_frames"
 class LearnedMethod(Method):
     """A trained network's method (module docstring).
 
-    A subclass declares `config_class`, `presets`, `learner` (the module path holding its
-    `LEARNER`) and, where they differ from Method's, `context_frames` and
-    `subgoal_frames`, which also shape its training samples. `checkpoint_context`: the
-    checkpoint config records `context_frames` beside the config (BiFold's, whose two
-    methods share one config class), and a loaded model takes it from there.
+    A subclass declares its config class, presets and learner (the module path holding
+    its `LEARNER`) as class keywords, and its `description`:
+
+        class DengMethod(LearnedMethod, config=DengConfig, presets=PRESETS,
+                         learner="baselines.deng.learner"):
+            description = "..."
+
+    and, where they differ from the defaults here, `context_frames` and `subgoal_frames`,
+    which also shape its training samples. `checkpoint_context`: the checkpoint config
+    records `context_frames` beside the config (BiFold's, whose two methods share one
+    config class), and a loaded model takes it from there.
     """
 
     needs_training = True
     batched = True
     default_preset = "small"
+    # the current frame and the instruction only: what every learned baseline but BiFold
+    # sees (Method's default is BiFold's H = 3, harness/methods/base.py)
+    context_frames: ClassVar[int] = 0
     learner: ClassVar[str] = ""
     checkpoint_context: ClassVar[bool] = False
+
+    def __init_subclass__(cls, *, config: type | None = None,
+                          presets: dict[str, Any] | None = None, learner: str = "",
+                          **kwargs: Any) -> None:
+        """The class keywords of the declaration (class docstring); a subclass of a
+        declared method (bifold_no_context) inherits them."""
+        super().__init_subclass__(**kwargs)
+        if config is not None:
+            cls.config_class = config
+        if presets is not None:
+            cls.presets = presets
+        if learner:
+            cls.learner = learner
 
     # -- the parts ------------------------------------------------------------------------
 

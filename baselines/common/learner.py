@@ -38,7 +38,8 @@ class Learner(Generic[C]):
     (baselines/common/data.py `SampleView`); None trains on the shared samples as they are.
     act(model, config, observations): ONE forward pass for all the observations, in eval
     mode without gradient, then the read-out (baselines/common/readout.py); returns the
-    actions and a function giving the last observation's picture maps.
+    actions and a function giving the last observation's picture maps. The policy calls
+    it with one observation at a time (baselines/common/policy.py says why).
     """
 
     name: str

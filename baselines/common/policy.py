@@ -1,9 +1,15 @@
 """A learned method's policy: one network for every episode of a run, stateless, saved as a
 shared checkpoint (baselines/common/checkpoint.py) under `POLICY_DIR`.
 
-Acting is the method's `Learner.act` (baselines/common/learner.py): one forward pass for
-every observation waiting (`Method.batched`), whose actions do not depend on which
-observations share the batch (tests/baselines/*/test_act_batch.py checks it bit for bit).
+Acting is the method's `Learner.act` (baselines/common/learner.py), which takes a batch;
+`act_batch` hands it one observation at a time. On the CPU a forward pass over eight
+observations gives logits that differ in their last bits from eight passes over one (the
+matrix-multiply and convolution kernels block their sums by batch size; all four methods'
+maps differ so), and an argmax on such logits could flip: results would then depend on
+`--workers`, which harness/episode_servers.py forbids. So one policy serves every episode
+(`Method.batched`), and each action is the one acting alone would give, bit for bit
+(tests/baselines/*/test_act_batch.py). benchmarks/act_throughput.py measures what a
+single pass over the batch would gain.
 """
 
 from __future__ import annotations
@@ -59,8 +65,17 @@ class LearnedPolicy(Policy):
         return self.act_batch([observation])[0]
 
     def act_batch(self, observations: list[Observation]) -> list[Action]:
-        """One forward pass for all `observations`. A frozen text tower encodes each new
-        instruction alone first, so its cached output never depends on the batch."""
+        """One forward pass per observation (module docstring: why not one per batch)."""
+        actions: list[Action] = []
+        for observation in observations:
+            actions += self.forward([observation])
+        return actions
+
+    def forward(self, observations: list[Observation]) -> list[Action]:
+        """The actions of ONE forward pass over `observations`: bit for bit those of
+        acting on each alone only for a batch of one (module docstring). A frozen text
+        tower encodes each new instruction alone first, so its cached output never
+        depends on the batch."""
         if not observations:
             return []
         for module in self.model.modules():

@@ -6,7 +6,7 @@ learner.py. What the `harness.methods` entry point names, so it stays light.
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import ClassVar
 
 from baselines.common.learned import LearnedMethod
 from baselines.foldsformer.config import PRESETS, FoldsformerConfig
@@ -20,12 +20,10 @@ NOT_APPLICABLE = {
 }
 
 
-class FoldsformerMethod(LearnedMethod):
+class FoldsformerMethod(LearnedMethod, config=FoldsformerConfig, presets=PRESETS,
+                        learner="baselines.foldsformer.learner"):
     description = ("Foldsformer: current depth + the episode's subgoal frames, space-time "
                    "attention, pick and place heatmaps (goal-conditioned; si only)")
-    context_frames: ClassVar[int] = 0  # the subgoals are its context
+    # no context keyframes (the skeleton's default): the subgoals are its context
     subgoal_frames: ClassVar[bool] = True  # the oracle reference's depth after each step
     not_applicable_splits: ClassVar[dict[str, str]] = NOT_APPLICABLE
-    config_class = FoldsformerConfig
-    presets: ClassVar[dict[str, Any]] = PRESETS
-    learner = "baselines.foldsformer.learner"

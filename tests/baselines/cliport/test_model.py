@@ -192,7 +192,7 @@ def test_attention_pooling_trains_while_the_frozen_text_tower_does_not(one_step)
 
 def _scales_benchmark():
     """benchmarks/loss_and_sentence_scales.py, whose probe this test repeats."""
-    path = Path(__file__).resolve().parents[2] / "benchmarks" / "loss_and_sentence_scales.py"
+    path = Path(__file__).resolve().parents[3] / "benchmarks" / "loss_and_sentence_scales.py"
     spec = importlib.util.spec_from_file_location("loss_and_sentence_scales", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)

@@ -304,7 +304,7 @@ def test_training_on_a_dataset_on_disk_gives_a_policy_that_acts(demos, tmp_path)
 def test_no_module_imports_the_protocol(import_rules):
     import_rules.check_package("baselines.cliport", {
         "config", "method", "inputs", "text", "streams", "transport", "model", "data",
-        "policy", "training"})
+        "loss", "learner"})
 
 
 def test_the_method_module_imports_no_torch(import_rules):

@@ -13,7 +13,6 @@ from baselines.common.heatmaps import (  # noqa: E402
     gaussian_targets,
     heatmap_cross_entropy,
     rotated_crops,
-    soft_argmax,
 )
 
 H, W = 48, 64
@@ -58,22 +57,6 @@ def test_mask_snaps_an_off_mask_argmax_to_the_nearest_mask_pixel():
     mask[10, 10] = True
     assert argmax_pixel(heat, mask) == (10.5, 10.5)
     assert argmax_pixel(heat, torch.zeros(H, W, dtype=torch.bool)) == (10.5, 10.5)
-
-
-def test_soft_argmax_recovers_a_point_to_sub_pixel_accuracy():
-    point = torch.tensor([23.37, 17.81])
-    u = torch.arange(W) + 0.5
-    v = torch.arange(H) + 0.5
-    logits = -((u[None] - point[0]) ** 2 + (v[:, None] - point[1]) ** 2) / (2 * 2.0**2)
-    assert torch.allclose(soft_argmax(logits), point, atol=1e-3)
-    target = gaussian_target(point, H, W, sigma_px=3.0)
-    assert torch.allclose(soft_argmax(target, temperature=0.05), point, atol=0.05)
-    # batched and differentiable
-    x = logits.repeat(2, 3, 1, 1).requires_grad_()
-    out = soft_argmax(x)
-    assert out.shape == (2, 3, 2)
-    out.sum().backward()
-    assert x.grad is not None
 
 
 def test_rotated_crop_of_a_pattern_is_the_pattern_rotated():
@@ -122,7 +105,7 @@ def test_pixel_softmax_is_one_distribution_over_the_trailing_dims():
     logits = torch.randn(3, 4, 5, generator=torch.Generator().manual_seed(0))
     joint = pixel_softmax(logits)  # over rotations and pixels, as CLIPort's place
     assert joint.shape == logits.shape and torch.isclose(joint.sum(), torch.tensor(1.0))
-    per_map = pixel_softmax(logits, -2)  # one per map, as soft_argmax reads a batch
+    per_map = pixel_softmax(logits, -2)  # one per map
     assert torch.allclose(per_map.sum((-2, -1)), torch.ones(3))
     assert torch.equal(per_map[1], pixel_softmax(logits[1]))
     assert torch.equal(joint.argmax(), logits.argmax())

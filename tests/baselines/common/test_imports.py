@@ -13,7 +13,8 @@ pytest.importorskip("safetensors")
 
 def test_no_module_imports_the_protocol(import_rules):
     import_rules.check_package("baselines.common", {"heatmaps", "augment", "checkpoint", "trainer",
-                                                    "decoder", "data"})
+                                                    "decoder", "data", "learned", "learner",
+                                                    "policy", "readout"})
 
 
 def test_the_package_itself_imports_no_torch(import_rules):
@@ -23,3 +24,8 @@ def test_the_package_itself_imports_no_torch(import_rules):
 def test_the_options_import_no_torch(import_rules):
     """The configs inherit them, and the light Method plugins import the configs."""
     assert "torch" not in import_rules.loaded("baselines.common.options")
+
+
+def test_the_skeleton_imports_no_torch(import_rules):
+    """The method classes the `harness.methods` entry points name subclass it."""
+    assert "torch" not in import_rules.loaded("baselines.common.learned")

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import csv
 import sys
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from itertools import pairwise
+from typing import ClassVar
 
 import numpy as np
 import pytest
@@ -225,11 +226,10 @@ def test_dataloader_workers_build_the_same_batches_as_the_training_process(tmp_p
 
 
 def test_a_methods_num_workers_reaches_the_trainer_and_a_negative_one_is_refused():
-    from baselines.common.options import TrainingOptions
-
-    assert TrainingOptions(num_workers=2).trainer_config(0, "cpu").num_workers == 2
+    options = TrainingOptions(num_workers=2)
+    assert trainer.trainer_config(options, RUN)["num_workers"] == 2
     with pytest.raises(ValueError, match=r"^num_workers must be 0 .* \(got -1\)$"):
-        TrainingOptions(num_workers=-1).trainer_config(0, "cpu")
+        TrainingOptions(num_workers=-1)
 
 
 def test_the_cosine_schedule_decays_to_zero_and_resumes_bit_for_bit(tmp_path):
@@ -278,13 +278,25 @@ def test_a_checkpoint_from_before_lr_schedule_and_num_workers_still_resumes(tmp_
         _run(tmp_path, replace(CONFIG, epochs=3, lr_schedule="cosine"), resume=True)
 
 
+@dataclass(frozen=True)
+class _LaterOptions(TrainingOptions):
+    """A method's config that declares options of its own added after checkpoints were
+    written (as baselines/deng/config.py declares place_conditioning and place_loss)."""
+
+    later_options: ClassVar[tuple[str, ...]] = (*TrainingOptions.later_options,
+                                                "place_conditioning", "place_loss")
+    place_conditioning: str = "none"
+    place_loss: str = "bce"
+
+
 def test_a_checkpoint_from_before_a_methods_later_option_still_resumes(tmp_path):
-    """Deng's place_conditioning and place_loss came after checkpoints that lack them and
-    trained as their defaults ("none", "bce"): those resume, any other value is refused."""
+    """Checkpoints that lack a method's later options trained as their defaults: those
+    resume, any other value is refused."""
     from baselines.common.checkpoint import load_checkpoint, save_checkpoint
 
+    config = _LaterOptions(epochs=2, batch_size=8, lr=1e-2)
     later = {"width": 4, "place_conditioning": "none", "place_loss": "bce"}
-    model, _ = _run(tmp_path, replace(CONFIG, epochs=1), model_config=later)
+    model, _ = _run(tmp_path, replace(config, epochs=1), model_config=later)
     last = tmp_path / "checkpoints" / "last"
     info = read_checkpoint(last)
     old = {"trainer": info.config["trainer"], "model": {"width": 4}}
@@ -293,6 +305,7 @@ def test_a_checkpoint_from_before_a_methods_later_option_still_resumes(tmp_path)
     save_checkpoint(last, old, model, optimizer, epoch=1, data_digest=info.data_digest,
                     extra=info.extra)
     with pytest.raises(TrainingError, match=r"config differs in .*place_loss"):
-        _run(tmp_path, model_config={**later, "place_loss": "cross_entropy"}, resume=True)
-    _, result = _run(tmp_path, model_config=later, resume=True)
+        _run(tmp_path, replace(config, place_loss="cross_entropy"),
+             model_config={**later, "place_loss": "cross_entropy"}, resume=True)
+    _, result = _run(tmp_path, config, model_config=later, resume=True)
     assert result.resumed_from == 1 and result.epochs_completed == 2

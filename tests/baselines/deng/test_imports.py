@@ -15,7 +15,7 @@ pytest.importorskip("torch_geometric")
 
 def test_no_module_imports_the_protocol(import_rules):
     import_rules.check_package("baselines.deng",
-                               {"model", "gnn", "points", "policy", "training", "method"})
+                               {"model", "gnn", "points", "loss", "learner", "method"})
 
 
 def test_the_method_module_imports_no_torch(import_rules):

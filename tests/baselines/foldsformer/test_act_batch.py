@@ -1,6 +1,6 @@
-"""act_batch runs one forward pass for all the observations waiting and gives, bit for
-bit, the actions of acting on each alone (harness/methods/base.py: results may not depend
-on --workers); baselines/common/policy.py says how."""
+"""act_batch gives, bit for bit, the actions and maps of acting on each observation alone
+(harness/methods/base.py: results may not depend on --workers); baselines/common/policy.py
+says why that takes one forward pass per observation."""
 
 from __future__ import annotations
 

@@ -286,7 +286,7 @@ def test_the_method_declares_usi_and_ut_not_applicable():
 
 def test_no_module_imports_the_protocol(import_rules):
     import_rules.check_package("baselines.foldsformer",
-                               {"config", "inputs", "data", "model", "training", "policy",
+                               {"config", "inputs", "data", "model", "loss", "learner",
                                 "method"})
 
 
