@@ -44,15 +44,29 @@ import numpy as np
 import torch
 
 from baselines.bifold.config import MINILM, PRESETS, BiFoldConfig
+from baselines.bifold.method import BiFoldMethod
 from baselines.bifold.model import count_parameters
-from baselines.bifold.policy import BiFoldPolicy
-from baselines.bifold.training import build_model, loss_function
+from baselines.common.learned import LearnedMethod
+from baselines.common.policy import LearnedPolicy
 from harness.camera import Camera
 from harness.methods.base import Policy
 from harness.types import Keyframe, Observation
 
 INSTRUCTIONS = ["Fold the top left corner to the centre.", "Fold the cloth in half, left to "
                 "right.", "Bring the right sleeve onto the body.", "Fold the left leg over."]
+
+
+BIFOLD = BiFoldMethod()
+
+
+def build_model(config: BiFoldConfig, context: int, seed: int) -> torch.nn.Module:
+    """BiFold's network as training builds it (baselines/common/learned.py `new_model`)."""
+    return BIFOLD.new_model(config, context, seed)
+
+
+def untrained_policy(method: LearnedMethod, model: torch.nn.Module, config) -> Policy:
+    """The policy evaluation acts with, around `model` (no checkpoint config)."""
+    return LearnedPolicy(method.parts(), model, config, {})
 
 
 def scratch(config: BiFoldConfig) -> BiFoldConfig:
@@ -96,7 +110,7 @@ def time_training(config: BiFoldConfig, context: int, device: torch.device, step
     """Seconds per training sample (forward, backward, Adam step), after one warm-up."""
     model = build_model(config, context, 0).to(device).train()
     optimizer = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=0.0)
-    loss_fn = loss_function(config)
+    loss_fn = BIFOLD.parts().loss(config)
     rng = np.random.default_rng(0)
     batches = [batch(config.batch_size, context, image, rng) for _ in range(min(steps, 4))]
     return train_seconds(model, optimizer, loss_fn, batches, steps, device) / (
@@ -127,7 +141,7 @@ def train_seconds(model: torch.nn.Module, optimizer: torch.optim.Optimizer,
 def time_acting(config: BiFoldConfig, context: int, device: torch.device, calls: int,
                 image: int) -> float:
     """Seconds per act() with a full context, after one warm-up call."""
-    policy = BiFoldPolicy(build_model(config, context, 0).to(device), {})
+    policy = untrained_policy(BIFOLD, build_model(config, context, 0).to(device), config)
     return act_seconds(policy, observation(context, image, np.random.default_rng(1)), calls)
 
 
@@ -243,27 +257,27 @@ def deng_main(args: argparse.Namespace, device: torch.device) -> None:
     """Deng et al.'s train ms/sample (its data work included) and act() latency."""
     from baselines.deng.config import CLIP_TEXT, MINILM
     from baselines.deng.config import PRESETS as DENG_PRESETS
-    from baselines.deng.policy import DengPolicy
-    from baselines.deng.training import build_model as deng_model
-    from baselines.deng.training import loss_function as deng_loss
+    from baselines.deng.method import DengMethod
+
+    deng = DengMethod()
 
     for name in args.preset or ["tiny", "small"]:
         config = DENG_PRESETS[name]
         if args.scratch and config.text_model == CLIP_TEXT:  # CLIP text base, random
             config = replace(config, text_model="", text_tokenizer=MINILM)
-        model = deng_model(config, 0).to(device).train()
+        model = deng.new_model(config, 0, 0).to(device).train()
         trainable, total = count_parameters(model)
         print(f"deng {name}: {trainable / 1e6:.2f}M trainable of {total / 1e6:.2f}M "
               f"parameters, batch {config.batch_size}, {config.epochs} epochs")
         optimizer = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=0.0)
-        loss_fn, rng = deng_loss(config), np.random.default_rng(0)
+        loss_fn, rng = deng.parts().loss(config), np.random.default_rng(0)
         built = [deng_batch(config, config.batch_size, args.image, rng)
                  for _ in range(min(args.steps, 4))]
         graph_s = float(np.mean([s for _, s in built]))
         elapsed = train_seconds(model, optimizer, loss_fn, [b for b, _ in built], args.steps,
                                 device)
         per_sample = elapsed / (args.steps * config.batch_size) + graph_s
-        policy = DengPolicy(model, {})
+        policy = untrained_policy(deng, model, config)
         depth, mask = cloth_frame(args.image, np.random.default_rng(1))
         obs = Observation(rgb=np.zeros((args.image, args.image, 3), np.uint8), depth=depth,
                           mask=mask, camera=Camera(width=args.image, height=args.image),
@@ -302,18 +316,18 @@ def foldsformer_main(args: argparse.Namespace, device: torch.device) -> None:
     """Foldsformer's train ms/sample (its data work included) and act() latency (four
     subgoals, the longest episode)."""
     from baselines.foldsformer.config import PRESETS as FOLDSFORMER_PRESETS
-    from baselines.foldsformer.policy import FoldsformerPolicy
-    from baselines.foldsformer.training import build_model as foldsformer_model
-    from baselines.foldsformer.training import loss_function as foldsformer_loss
+    from baselines.foldsformer.method import FoldsformerMethod
+
+    foldsformer = FoldsformerMethod()
 
     for name in args.preset or ["tiny", "small"]:
         config = FOLDSFORMER_PRESETS[name]
-        model = foldsformer_model(config, 0).to(device).train()
+        model = foldsformer.new_model(config, 0, 0).to(device).train()
         trainable, total = count_parameters(model)
         print(f"foldsformer {name}: {trainable / 1e6:.2f}M trainable of {total / 1e6:.2f}M "
               f"parameters, batch {config.batch_size}, {config.epochs} epochs")
         optimizer = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=0.0)
-        loss_fn, rng = foldsformer_loss(config), np.random.default_rng(0)
+        loss_fn, rng = foldsformer.parts().loss(config), np.random.default_rng(0)
         built = [foldsformer_batch(config, config.batch_size, args.image, rng)
                  for _ in range(min(args.steps, 4))]
         data_s = float(np.mean([s for _, s in built]))
@@ -322,7 +336,7 @@ def foldsformer_main(args: argparse.Namespace, device: torch.device) -> None:
                                 device)
         cpu_sample = (time.process_time() - cpu) / ((args.steps + 1) * config.batch_size)
         per_sample = elapsed / (args.steps * config.batch_size) + data_s
-        policy = FoldsformerPolicy(model, {})
+        policy = untrained_policy(foldsformer, model, config)
         depth, mask = cloth_frame(args.image, np.random.default_rng(1))
         goals = tuple(cloth_frame(args.image, np.random.default_rng(2 + k))[0]
                       for k in range(config.subgoal_slots))
@@ -368,9 +382,9 @@ def cliport_main(args: argparse.Namespace, device: torch.device) -> None:
     """CLIPort's train ms/sample (its data work included) and act() latency."""
     from baselines.cliport.config import CLIP_BASE
     from baselines.cliport.config import PRESETS as CLIPORT_PRESETS
-    from baselines.cliport.policy import CLIPortPolicy
-    from baselines.cliport.training import build_model as cliport_model
-    from baselines.cliport.training import loss_function as cliport_loss
+    from baselines.cliport.method import CLIPortMethod
+
+    cliport = CLIPortMethod()
 
     def from_configs(config):  # CLIP ViT-B/16's vision architecture, CLIP's base text
         vision = {"vision_model": "", "vision_config": {"patch_size": 16}}
@@ -381,12 +395,12 @@ def cliport_main(args: argparse.Namespace, device: torch.device) -> None:
     for name in args.preset or ["tiny", "small"]:
         config = from_configs(CLIPORT_PRESETS[name]) if args.scratch else CLIPORT_PRESETS[name]
         try:
-            model = cliport_model(config, 0)
+            model = cliport.new_model(config, 0, 0)
         except OSError as err:  # no network / no cached weights: the same architecture
             print(f"{name}: cannot load CLIP ({str(err).splitlines()[0]}); building it "
                   "from configs")
             config = from_configs(config)
-            model = cliport_model(config, 0)
+            model = cliport.new_model(config, 0, 0)
         model = model.to(device).train()
         trainable, total = count_parameters(model)
         print(f"cliport {name}: {trainable / 1e6:.2f}M trainable of {total / 1e6:.2f}M "
@@ -394,7 +408,7 @@ def cliport_main(args: argparse.Namespace, device: torch.device) -> None:
               f"{config.n_rotations} rotations, streams at {config.image_size} px")
         optimizer = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad],
                                       lr=config.lr, weight_decay=0.0)
-        loss_fn, rng = cliport_loss(config), np.random.default_rng(0)
+        loss_fn, rng = cliport.parts().loss(config), np.random.default_rng(0)
         built = [cliport_batch(config.batch_size, args.image, rng)
                  for _ in range(min(args.steps, 4))]
         data_s = float(np.mean([s for _, s in built]))
@@ -410,7 +424,7 @@ def cliport_main(args: argparse.Namespace, device: torch.device) -> None:
                           camera=Camera(width=args.image, height=args.image),
                           instruction=INSTRUCTIONS[0], task="corner", step_index=0)
         cpu = time.process_time()
-        act = act_seconds(CLIPortPolicy(model, {}), obs, args.calls)
+        act = act_seconds(untrained_policy(cliport, model, config), obs, args.calls)
         cpu_act = (time.process_time() - cpu) / (args.calls + 1)
         minutes = per_sample * args.samples * config.epochs * 1.02 / 60
         print(f"  cliport  train {per_sample * 1e3:7.1f} ms/sample ({1 / per_sample:6.1f} "

@@ -18,7 +18,6 @@ so every count sees the same batches of every task.
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import time
 from pathlib import Path
@@ -30,9 +29,9 @@ from harness.data import DemoDataset
 from harness.methods.config import resolve_config
 from harness.methods.registry import get_method
 
-# the methods whose training modules share `datasets(dataset, config, seed)`
-# (BiFold's also takes its context length)
-METHODS = ("deng", "cliport", "foldsformer")
+# the learned methods: each is a LearnedMethod (baselines/common/learned.py), whose
+# `datasets`, `new_model` and `parts().loss` are the trainer's own
+METHODS = ("bifold", "bifold_no_context", "deng", "cliport", "foldsformer")
 
 
 def _parse_workers(text: str) -> list[int]:
@@ -46,13 +45,13 @@ def _parse_workers(text: str) -> list[int]:
     return counts
 
 
-def time_steps(module, config, train, workers: int, batches: int, warmup: int
+def time_steps(method, config, train, workers: int, batches: int, warmup: int
                ) -> tuple[float, int]:
     """(seconds, samples) of up to `batches` training steps with `workers` DataLoader
     processes (fewer where the train split is short)."""
-    model = module.build_model(config, 0)
+    model = method.new_model(config, method.context_frames, 0)
     model.train()
-    loss_fn = module.loss_function(config)
+    loss_fn = method.parts().loss(config)
     optimiser = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad],
                                   lr=config.lr)
     count = min((batches + warmup) * config.batch_size, len(train))
@@ -93,15 +92,14 @@ def main(argv: list[str] | None = None) -> int:
                                                       args.method_config))
     except ValueError as err:
         parser.error(str(err))
-    module = importlib.import_module(f"baselines.{args.method}.training")
-    train, _ = module.datasets(DemoDataset(args.dataset), config, 0)
+    train, _ = method.datasets(DemoDataset(args.dataset), config, 0)
     print(f"{args.method} `{args.preset}`: {args.batches} steps of {config.batch_size} "
           f"samples after {args.warmup} untimed, torch threads {torch.get_num_threads()}")
     print("| DataLoader workers | seconds | samples/s | speed over 0 workers |")
     print("|---:|---:|---:|---:|")
     base = None
     for workers in args.workers:
-        seconds, samples = time_steps(module, config, train, workers, args.batches,
+        seconds, samples = time_steps(method, config, train, workers, args.batches,
                                       args.warmup)
         rate = samples / seconds
         base = rate if workers == 0 else base
