@@ -13,21 +13,29 @@ test_imports.py keeps it so.
 Submodules are imported explicitly (`from baselines.common.heatmaps import ...`), so that
 `import baselines.common` itself stays free of torch for the light Method plugins:
 
-    heatmaps     Gaussian targets, masked argmax, soft-argmax, rotated crops (pixel
-                 convention: (u, v) = (column, row), pixel centres at +0.5)
-    augment      rotation and shift of an image stack with its pixel labels, seeded
-    checkpoint   save_checkpoint / read_checkpoint / load_checkpoint (safetensors)
-    trainer      TrainerConfig, train(): seeded loop, resume, CSV/TensorBoard logs;
-                 train_method(): train, resume and load as every method's train_policy
+    learned      LearnedMethod: the Method skeleton every learned baseline declares
+                 itself with (config class, presets, learner module); build, train,
+                 save, load and act the same way for all (no torch at import)
+    learner      Learner: what a method supplies (model, loss, samples view, act)
+    policy       LearnedPolicy: a trained network's policy, one forward pass per
+                 observation, its save and describe
+    readout      the shared read-outs from network outputs to actions and picture maps
+    options      TrainingOptions, TextOptions, FusionOptions: the config fields every
+                 method's config inherits (plain data, no torch); TrainingOptions is
+                 the trainer's config, each method declaring its own later options
+    trainer      TrainingRun (seed, device, logging), train(): seeded loop, resume,
+                 CSV/TensorBoard logs; train_method(): train, resume and reload
     data         DemoTorchDataset: training steps as evaluation's observations, mixed
                  tasks, context and subgoal windows, augmentation, validation split;
                  SampleView and split_views: a method's per-sample view of it
+    heatmaps     Gaussian targets, masked argmax, rotated crops (pixel convention:
+                 (u, v) = (column, row), pixel centres at +0.5)
+    augment      rotation and shift of an image stack with its pixel labels, seeded
+    checkpoint   save_checkpoint / read_checkpoint / load_checkpoint (safetensors)
     decoder      HeatmapDecoder: BiFold's 1x1-conv head with x2 upsampling, which Deng,
                  Foldsformer and BiFold share
-    options      TrainingOptions, TextOptions, FusionOptions: the config fields every
-                 method's config inherits (plain data, no torch)
     text         the text tower: loading (HF id, local dir, bundled MiniLM, random) and
                  TextEncoder, its per-instruction cache when frozen
     fusion       the fusion transformer encoder over the modalities' tokens
-    policy       NetworkPolicy: a trained network's policy, its save and describe
+    synthetic    synthetic observations for the act_batch tests and benchmarks
 """
