@@ -140,7 +140,7 @@ def argmax_pixels(heatmaps: torch.Tensor, masks: torch.Tensor | None = None) -> 
     With `masks` ((B, H, W) bool, e.g. the cloth mask), the argmax is taken first over the
     whole map and then, if it falls off the mask, snapped to the nearest mask pixel
     (Euclidean distance between pixel centres; ties go to the first in row-major order).
-    This is issue #8's "argmax, with the pick snapped to the nearest cloth-mask pixel"
+    This is BiFold's read-out, "the pick snapped to the nearest cloth-mask pixel",
     taken literally: the network's choice is kept where it is valid and moved as little as
     possible otherwise, rather than replaced by the best-scoring mask pixel, which may lie
     elsewhere on the cloth. A map whose mask is empty (no cloth in view) is not snapped.
