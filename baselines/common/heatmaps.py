@@ -1,4 +1,4 @@
-"""Pixel heatmaps: Gaussian training targets, (masked) argmax, soft-argmax, rotated crops.
+"""Pixel heatmaps: Gaussian training targets, (masked) argmax, rotated crops.
 
 Pixel convention (the harness's, harness/camera.py): a point is (u, v) = (column, row)
 in continuous pixel units from the top-left corner of the image, and the pixel at integer
@@ -33,7 +33,6 @@ __all__ = [
     "heatmap_cross_entropy",
     "pixel_centres",
     "rotated_crops",
-    "soft_argmax",
     "uv_to_grid",
 ]
 
@@ -141,8 +140,8 @@ def argmax_pixels(heatmaps: torch.Tensor, masks: torch.Tensor | None = None) -> 
     With `masks` ((B, H, W) bool, e.g. the cloth mask), the argmax is taken first over the
     whole map and then, if it falls off the mask, snapped to the nearest mask pixel
     (Euclidean distance between pixel centres; ties go to the first in row-major order).
-    This is "argmax, with the pick snapped to the nearest cloth-mask pixel" taken
-    literally: the network's choice is kept where it is valid and moved as little as
+    This is BiFold's read-out, "the pick snapped to the nearest cloth-mask pixel",
+    taken literally: the network's choice is kept where it is valid and moved as little as
     possible otherwise, rather than replaced by the best-scoring mask pixel, which may lie
     elsewhere on the cloth. A map whose mask is empty (no cloth in view) is not snapped.
     Ties between equal maxima go to the first in row-major order.
@@ -182,25 +181,9 @@ def pixel_softmax(logits: torch.Tensor, start_dim: int = 0) -> torch.Tensor:
     """One softmax over every element from `start_dim` on, in the input's shape.
 
     The distribution a heatmap trained with `heatmap_cross_entropy` (or CLIPort's one-hot
-    loss over rotations and pixels) stands for: what the picture hooks draw and what
-    `soft_argmax` averages over.
+    loss over rotations and pixels) stands for: what the picture hooks draw.
     """
     return torch.softmax(logits.flatten(start_dim), -1).reshape(logits.shape)
-
-
-def soft_argmax(heatmap: torch.Tensor, temperature: float = 1.0) -> torch.Tensor:
-    """(..., H, W) logits -> (..., 2) expected (u, v) under softmax(heatmap / temperature).
-
-    Differentiable and sub-pixel: the heatmap is read as unnormalised log-probabilities over
-    pixel centres, and the result is the mean pixel-centre position. A lower temperature
-    sharpens the distribution towards the argmax.
-    """
-    if temperature <= 0:
-        raise ValueError(f"temperature must be positive (got {temperature})")
-    h, w = heatmap.shape[-2:]
-    probs = pixel_softmax(heatmap / temperature, -2).reshape(*heatmap.shape[:-2], h * w)
-    u, v = pixel_centres(h, w, device=heatmap.device, dtype=probs.dtype)
-    return torch.stack([probs @ u.reshape(-1), probs @ v.reshape(-1)], -1)
 
 
 # -- CLIPort transport ---------------------------------------------------------------------

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import csv
 import sys
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from itertools import pairwise
+from typing import ClassVar
 
 import numpy as np
 import pytest
@@ -15,17 +16,19 @@ pytest.importorskip("safetensors")
 
 from torch.utils.data import TensorDataset  # noqa: E402
 
+from baselines.common import trainer  # noqa: E402
 from baselines.common.checkpoint import read_checkpoint  # noqa: E402
-from baselines.common.trainer import (  # noqa: E402
-    TrainerConfig,
-    TrainingError,
-    seed_everything,
-    train,
-)
+from baselines.common.options import TrainingOptions  # noqa: E402
+from baselines.common.trainer import TrainingError, TrainingRun, seed_everything  # noqa: E402
 from harness.util.progress import progress_hidden  # noqa: E402
 
-CONFIG = TrainerConfig(epochs=2, batch_size=8, lr=1e-2, seed=3, device="cpu", log_every=2,
-                       progress=False)
+CONFIG = TrainingOptions(epochs=2, batch_size=8, lr=1e-2)
+RUN = TrainingRun(seed=3, device="cpu", log_every=2, progress=False)
+
+
+def train(*args, run: TrainingRun = RUN, **kw):
+    """The trainer with this module's TrainingRun unless a test gives its own."""
+    return trainer.train(*args, run=run, **kw)
 
 
 def _data():
@@ -114,7 +117,7 @@ def test_logs_checkpoint_and_progress(uninterrupted, capsys):
 
 def test_progress_bar_and_determinism_setting_restored(tmp_path, capsys):
     assert not torch.are_deterministic_algorithms_enabled()
-    _run(tmp_path, replace(CONFIG, epochs=1, progress=True))
+    _run(tmp_path, replace(CONFIG, epochs=1), run=replace(RUN, progress=True))
     assert "epoch 1/1" in capsys.readouterr().err
     assert not torch.are_deterministic_algorithms_enabled()
 
@@ -183,7 +186,7 @@ def test_more_epochs_resume_also_where_the_method_config_mirrors_them(tmp_path):
 @pytest.mark.parametrize("hidden", [False, True])
 def test_no_progress_hides_the_bar_of_a_method_that_asked_for_one(tmp_path, capsys, hidden):
     with progress_hidden(hidden):  # what `harness ... --no-progress` wraps its work in
-        _run(tmp_path, replace(CONFIG, epochs=1, progress=True))
+        _run(tmp_path, replace(CONFIG, epochs=1), run=replace(RUN, progress=True))
     assert ("epoch 1/1" in capsys.readouterr().err) is not hidden
 
 
@@ -223,11 +226,10 @@ def test_dataloader_workers_build_the_same_batches_as_the_training_process(tmp_p
 
 
 def test_a_methods_num_workers_reaches_the_trainer_and_a_negative_one_is_refused():
-    from baselines.common.options import TrainingOptions
-
-    assert TrainingOptions(num_workers=2).trainer_config(0, "cpu").num_workers == 2
+    options = TrainingOptions(num_workers=2)
+    assert trainer.trainer_config(options, RUN)["num_workers"] == 2
     with pytest.raises(ValueError, match=r"^num_workers must be 0 .* \(got -1\)$"):
-        TrainingOptions(num_workers=-1).trainer_config(0, "cpu")
+        TrainingOptions(num_workers=-1)
 
 
 def test_the_cosine_schedule_decays_to_zero_and_resumes_bit_for_bit(tmp_path):
@@ -276,13 +278,25 @@ def test_a_checkpoint_from_before_lr_schedule_and_num_workers_still_resumes(tmp_
         _run(tmp_path, replace(CONFIG, epochs=3, lr_schedule="cosine"), resume=True)
 
 
+@dataclass(frozen=True)
+class _LaterOptions(TrainingOptions):
+    """A method's config that declares options of its own added after checkpoints were
+    written (as baselines/deng/config.py declares place_conditioning and place_loss)."""
+
+    later_options: ClassVar[tuple[str, ...]] = (*TrainingOptions.later_options,
+                                                "place_conditioning", "place_loss")
+    place_conditioning: str = "none"
+    place_loss: str = "bce"
+
+
 def test_a_checkpoint_from_before_a_methods_later_option_still_resumes(tmp_path):
-    """Deng's place_conditioning and place_loss came after checkpoints that lack them and
-    trained as their defaults ("none", "bce"): those resume, any other value is refused."""
+    """Checkpoints that lack a method's later options trained as their defaults: those
+    resume, any other value is refused."""
     from baselines.common.checkpoint import load_checkpoint, save_checkpoint
 
+    config = _LaterOptions(epochs=2, batch_size=8, lr=1e-2)
     later = {"width": 4, "place_conditioning": "none", "place_loss": "bce"}
-    model, _ = _run(tmp_path, replace(CONFIG, epochs=1), model_config=later)
+    model, _ = _run(tmp_path, replace(config, epochs=1), model_config=later)
     last = tmp_path / "checkpoints" / "last"
     info = read_checkpoint(last)
     old = {"trainer": info.config["trainer"], "model": {"width": 4}}
@@ -291,6 +305,7 @@ def test_a_checkpoint_from_before_a_methods_later_option_still_resumes(tmp_path)
     save_checkpoint(last, old, model, optimizer, epoch=1, data_digest=info.data_digest,
                     extra=info.extra)
     with pytest.raises(TrainingError, match=r"config differs in .*place_loss"):
-        _run(tmp_path, model_config={**later, "place_loss": "cross_entropy"}, resume=True)
-    _, result = _run(tmp_path, model_config=later, resume=True)
+        _run(tmp_path, replace(config, place_loss="cross_entropy"),
+             model_config={**later, "place_loss": "cross_entropy"}, resume=True)
+    _, result = _run(tmp_path, config, model_config=later, resume=True)
     assert result.resumed_from == 1 and result.epochs_completed == 2
