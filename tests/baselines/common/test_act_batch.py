@@ -12,12 +12,15 @@ import pytest
 pytest.importorskip("torch")
 pytest.importorskip("transformers")
 
-from baselines.bifold.method import BiFoldMethod
 from baselines.common.synthetic import observations
+from harness.methods.registry import get_method
 
 
-def test_batch_of_eight_acts_as_eight_batches_of_one():
-    method = BiFoldMethod()
+@pytest.mark.parametrize("name", ["bifold", "deng", "cliport", "foldsformer"])
+def test_batch_of_eight_acts_as_eight_batches_of_one(name):
+    if name == "deng":
+        pytest.importorskip("torch_geometric")
+    method = get_method(name)
     config = asdict(method.presets["tiny"])
     obs = observations(8, seed=3)
     alone = method.build(config, seed=0)
