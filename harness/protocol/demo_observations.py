@@ -19,10 +19,8 @@ This module imports no simulator: a learner's dataset may use it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Any, cast
-
-import numpy as np
+from dataclasses import replace
+from typing import TYPE_CHECKING, Any
 
 from harness.camera import Camera
 from harness.data.episode import DemoEpisode
@@ -31,31 +29,6 @@ from harness.types import Keyframe, Observation
 
 if TYPE_CHECKING:
     from harness.protocol.episodes import RolloutSpec
-
-
-@dataclass(frozen=True)
-class _Frame:
-    """The part of a `RenderedFrame` an observation holds."""
-
-    rgb: np.ndarray
-    depth: np.ndarray
-    mask: np.ndarray
-
-
-@dataclass(frozen=True)
-class _Step:
-    """The part of a `StepPlan` an observation holds."""
-
-    index: int
-    instruction: str
-
-
-@dataclass(frozen=True)
-class _Plan:
-    """The part of an `EpisodePlan` an observation holds."""
-
-    task: str
-    seed: int
 
 
 def demo_observation(episode: DemoEpisode, step: int, context_frames: int,
@@ -71,12 +44,9 @@ def demo_observation(episode: DemoEpisode, step: int, context_frames: int,
     now = episode.steps[step]
     history = [Keyframe(s.rgb, s.depth, s.mask, s.instruction) for s in episode.steps[:step]]
     subgoals = tuple(episode.depth_after()) if subgoal_frames else ()
-    # observation_at reads only these attributes of a frame, a step plan and a plan
-    return observation_at(
-        cast(Any, _Frame(now.rgb, now.depth, now.mask)), Camera(**episode.camera),
-        cast(Any, _Step(now.index, now.instruction)),
-        cast(Any, _Plan(episode.task, int(episode.seed))),
-        history, context_frames, subgoals, None)
+    return observation_at(Keyframe(now.rgb, now.depth, now.mask, now.instruction),
+                          Camera(**episode.camera), episode.task, now.index,
+                          int(episode.seed), history, context_frames, subgoals, None)
 
 
 def recorded_oracle_observations(spec: RolloutSpec) -> list[Observation]:

@@ -211,8 +211,9 @@ def run_episode(spec: RolloutSpec, act_for_method: Callable[[Observation], Reply
             keypoints = mesh.keypoint_positions(before)
             by_method = step.method_acts
             sees_truth = (not by_method) or privileged
-            obs = observation_at(frame, spec.camera, step, spec.plan, history,
-                                 spec.context_frames, spec.subgoals,
+            obs = observation_at(Keyframe(frame.rgb, frame.depth, frame.mask, step.instruction),
+                                 spec.camera, spec.plan.task, step.index, spec.plan.seed,
+                                 history, spec.context_frames, spec.subgoals,
                                  Privileged(keypoints, step) if sees_truth else None)
             reply: Reply = act_for_method(obs) if by_method else oracle.act(obs)
             if isinstance(reply, MethodError):

@@ -18,23 +18,23 @@ from harness.types import Keyframe, Observation, Privileged
 
 if TYPE_CHECKING:
     from harness.camera import Camera
-    from harness.sim.protocol import RenderedFrame
-    from tasks.plan import EpisodePlan, StepPlan
 
 
-def observation_at(frame: RenderedFrame, camera: Camera, step: StepPlan, plan: EpisodePlan,
-                   history: list[Keyframe], context_frames: int,
+def observation_at(now: Keyframe, camera: Camera, task: str, step_index: int,
+                   episode_seed: int, history: list[Keyframe], context_frames: int,
                    subgoals: tuple[np.ndarray, ...], privileged: Privileged | None
                    ) -> Observation:
-    """The observation of `step`: the frame it acts on, the last `context_frames` of the
-    keyframes before it (oracle steps included, oldest first) and the subgoal frames.
+    """The observation of step `step_index`: `now`, the frame it acts on with its
+    instruction, the last `context_frames` of the keyframes before it (oracle steps
+    included, oldest first) and the subgoal frames.
 
-    Evaluation and the demonstration datasets both build observations here, so a model
-    trains on exactly what it will be given.
+    Evaluation and the demonstration datasets both build observations here, from plain
+    fields that each side has (a rendered frame and its step plan; a recorded step), so a
+    model trains on exactly what it will be given.
     """
     context = tuple(history[-context_frames:]) if context_frames > 0 else ()
     return Observation(
-        rgb=frame.rgb, depth=frame.depth, mask=frame.mask, camera=camera,
-        instruction=step.instruction, task=plan.task, step_index=step.index,
-        context=context, subgoals=subgoals, privileged=privileged, episode_seed=plan.seed,
+        rgb=now.rgb, depth=now.depth, mask=now.mask, camera=camera,
+        instruction=now.instruction, task=task, step_index=step_index,
+        context=context, subgoals=subgoals, privileged=privileged, episode_seed=episode_seed,
     )
