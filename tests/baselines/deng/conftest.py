@@ -68,10 +68,43 @@ def training_batch(config, size: int = 4, seed: int = 0) -> dict:
             "instruction": [INSTRUCTIONS[i % 2] for i in range(size)]}
 
 
+def build_model(config, seed: int):
+    """A bare DengModel of `config`, as the method builds it."""
+    from baselines.deng.method import DengMethod
+
+    return DengMethod().new_model(config, 0, seed)
+
+
+def build_policy(config, seed: int = 0):
+    """A DengPolicy of the typed `config`."""
+    from dataclasses import asdict
+
+    from baselines.deng.method import DengMethod
+
+    return DengMethod().build(asdict(config), seed)
+
+
+def outputs(policy, observation: Observation):
+    """(points, valid, pick logits (arms, N), place logits (arms, H, W)) of one
+    observation, as acting computes them."""
+    import torch
+
+    from baselines.deng.data import graph_inputs
+
+    depth, points, valid = graph_inputs(observation.depth, observation.mask,
+                                        observation.camera, policy.typed_config)
+    policy.model.text.remember([observation.instruction])
+    with torch.no_grad():
+        pick, place = policy.model(torch.from_numpy(depth)[None], torch.from_numpy(points)[None],
+                                   torch.from_numpy(valid)[None], [observation.instruction])
+    return points, valid, pick[0].float(), place[0].float()
+
+
 @pytest.fixture(scope="session")
 def dg():
     """The helpers above, for test modules (`--import-mode=importlib` puts no conftest on
     the import path)."""
     return SimpleNamespace(square_cloth=square_cloth, observation=observation,
-                           training_batch=training_batch, IMAGE=IMAGE,
+                           training_batch=training_batch, build_model=build_model,
+                           build_policy=build_policy, outputs=outputs, IMAGE=IMAGE,
                            INSTRUCTIONS=INSTRUCTIONS)

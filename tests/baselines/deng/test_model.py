@@ -12,32 +12,10 @@ import pytest
 torch = pytest.importorskip("torch")
 
 from baselines.deng.config import PRESETS, DengConfig  # noqa: E402
-from baselines.deng.data import graph_inputs  # noqa: E402
 from baselines.deng.gnn import save_encoder  # noqa: E402
 from baselines.deng.loss import loss_function, pick_loss, place_loss  # noqa: E402
-from baselines.deng.method import DengMethod  # noqa: E402
 from baselines.deng.model import PADDED_LOGIT  # noqa: E402
 from harness.methods.registry import get_method  # noqa: E402
-
-
-def build_model(config, seed):
-    return DengMethod().new_model(config, 0, seed)
-
-
-def build_policy(config, seed=0):
-    return DengMethod().build(asdict(config), seed)
-
-
-def outputs(policy, observation):
-    """(points, valid, pick logits (arms, N), place logits (arms, H, W)) of one
-    observation, as acting computes them."""
-    depth, points, valid = graph_inputs(observation.depth, observation.mask,
-                                        observation.camera, policy.typed_config)
-    policy.model.text.remember([observation.instruction])
-    with torch.no_grad():
-        pick, place = policy.model(torch.from_numpy(depth)[None], torch.from_numpy(points)[None],
-                                   torch.from_numpy(valid)[None], [observation.instruction])
-    return points, valid, pick[0].float(), place[0].float()
 
 TINY = PRESETS["tiny"]
 
@@ -45,7 +23,7 @@ TINY = PRESETS["tiny"]
 def test_a_small_cloth_gives_fewer_nodes_and_masked_pick_logits(dg):
     batch = dg.training_batch(TINY, size=2)
     batch["points_valid"][0, 50:] = False  # the first sample: 50 points only
-    model = build_model(TINY, 0).eval()
+    model = dg.build_model(TINY, 0).eval()
     with torch.no_grad():
         pick, place = model(batch["depth_input"], batch["points"], batch["points_valid"],
                             batch["instruction"])
@@ -56,7 +34,7 @@ def test_a_small_cloth_gives_fewer_nodes_and_masked_pick_logits(dg):
 
 
 def test_one_training_step_lowers_the_loss_on_a_fixed_batch(dg, one_step):
-    model = build_model(TINY, 0).train()
+    model = dg.build_model(TINY, 0).train()
     before, after = one_step(model, loss_function(TINY), dg.training_batch(TINY, size=4, seed=1),
                              TINY.lr)
     assert model.gnn.edge_encoder[0].weight.grad.abs().sum() > 0  # trained end to end
@@ -71,7 +49,7 @@ def test_a_pick_conditioned_place_follows_the_picked_point_and_trains(dg, one_st
     passes the labelled node (teacher forcing) and reaches the conditioning layer."""
     config = replace(TINY, place_conditioning="pick")
     batch = dg.training_batch(config, size=2, seed=2)
-    model = build_model(config, 0).eval()
+    model = dg.build_model(config, 0).eval()
     inputs = (batch["depth_input"], batch["points"], batch["points_valid"],
               batch["instruction"])
     with torch.no_grad():
@@ -81,7 +59,7 @@ def test_a_pick_conditioned_place_follows_the_picked_point_and_trains(dg, one_st
         _, other = model(*inputs, pick_nodes=(chosen + 1) % 10)
     assert torch.equal(free, told)
     assert not torch.allclose(told, other, atol=1e-4)
-    plain = build_model(TINY, 0).eval()
+    plain = dg.build_model(TINY, 0).eval()
     assert plain.pick_to_place is None
     with torch.no_grad():  # Deng's place ignores the pick it is told
         assert torch.equal(plain(*inputs)[1], plain(*inputs, pick_nodes=chosen + 1)[1])
@@ -134,42 +112,42 @@ def test_the_place_cross_entropy_is_a_softmax_over_pixels_and_trains(dg, one_ste
     assert TINY.place_loss == PRESETS["paper"].place_loss == "bce"
     assert PRESETS["small"].place_loss == "cross_entropy"  # the CPU runs' best
     config = replace(TINY, place_loss="cross_entropy", pick_loss="cross_entropy")
-    model = build_model(config, 0).train()
+    model = dg.build_model(config, 0).train()
     before, after = one_step(model, loss_function(config), dg.training_batch(config, size=4,
                                                                              seed=1), config.lr)
     assert before > 1.0  # log(64 x 64) = 8.3 for the place at the start, not ~0.7
     assert after < before
-    policy = build_policy(config, 0)
+    policy = dg.build_policy(config, 0)
     policy.act(dg.observation(*dg.square_cloth(100)))
     place_map = policy.last_heatmaps()["place"]
     assert np.isclose(place_map.sum(), 1.0, atol=1e-4)  # the picture shows the softmax
 
 
 def test_save_and_load_give_identical_outputs(dg, tmp_path):
-    policy = build_policy(TINY, 3)
+    policy = dg.build_policy(TINY, 3)
     obs = dg.observation(*dg.square_cloth(100))
-    before = outputs(policy, obs)
+    before = dg.outputs(policy, obs)
     action = policy.act(obs)
     policy.save(tmp_path)
     loaded = get_method("deng").load(tmp_path)
-    after = outputs(loaded, obs)
+    after = dg.outputs(loaded, obs)
     assert torch.equal(before[2], after[2]) and torch.equal(before[3], after[3])
     assert loaded.act(obs) == action
     assert loaded.config == asdict(TINY)
 
 
-def test_a_pretrained_graph_encoder_is_loaded_and_frozen(tmp_path):
-    source = build_model(TINY, 5)
+def test_a_pretrained_graph_encoder_is_loaded_and_frozen(dg, tmp_path):
+    source = dg.build_model(TINY, 5)
     path = tmp_path / "encoder.safetensors"
     save_encoder(source.gnn, path)
     config = replace(TINY, graph_encoder="pretrained", graph_encoder_path=str(path))
-    model = build_model(config, 0)
+    model = dg.build_model(config, 0)
     for (name, a), b in zip(source.gnn.state_dict().items(),
                             model.gnn.state_dict().values(), strict=True):
         assert torch.equal(a, b), name
     assert not any(p.requires_grad for p in model.gnn.parameters())
     with pytest.raises(FileNotFoundError, match="graph_encoder_path"):
-        build_model(replace(config, graph_encoder_path=str(tmp_path / "none")), 0)
+        dg.build_model(replace(config, graph_encoder_path=str(tmp_path / "none")), 0)
 
 
 @pytest.mark.parametrize("changes, message", [

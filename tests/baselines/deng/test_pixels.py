@@ -3,16 +3,12 @@ pixel, directly and through the policy's act()."""
 
 from __future__ import annotations
 
-from dataclasses import asdict
-
 import numpy as np
 import pytest
 
 torch = pytest.importorskip("torch")
 
 from baselines.deng.config import PRESETS  # noqa: E402
-from baselines.deng.data import graph_inputs  # noqa: E402
-from baselines.deng.method import DengMethod  # noqa: E402
 from baselines.deng.points import (  # noqa: E402
     graph_points,
     nearest_point,
@@ -21,26 +17,6 @@ from baselines.deng.points import (  # noqa: E402
     snap_to_mask,
 )
 from harness.camera import Camera  # noqa: E402
-
-
-def build_model(config, seed):
-    return DengMethod().new_model(config, 0, seed)
-
-
-def build_policy(config, seed=0):
-    return DengMethod().build(asdict(config), seed)
-
-
-def outputs(policy, observation):
-    """(points, valid, pick logits (arms, N), place logits (arms, H, W)) of one
-    observation, as acting computes them."""
-    depth, points, valid = graph_inputs(observation.depth, observation.mask,
-                                        observation.camera, policy.typed_config)
-    policy.model.text.remember([observation.instruction])
-    with torch.no_grad():
-        pick, place = policy.model(torch.from_numpy(depth)[None], torch.from_numpy(points)[None],
-                                   torch.from_numpy(valid)[None], [observation.instruction])
-    return points, valid, pick[0].float(), place[0].float()
 
 TINY = PRESETS["tiny"]
 
@@ -71,9 +47,9 @@ def test_the_point_nearest_a_pixel_maps_back_to_it(dg):
 
 def test_act_returns_the_pixel_of_the_most_likely_point(dg):
     depth, mask = _dotted_cloth(dg)
-    policy = build_policy(TINY, 0)
+    policy = dg.build_policy(TINY, 0)
     obs = dg.observation(depth, mask)
-    points, _, pick, _ = outputs(policy, obs)
+    points, _, pick, _ = dg.outputs(policy, obs)
     best = points[int(torch.argmax(pick[0]))]
     action = policy.act(obs)
     assert np.allclose(action.right.pick, points_to_pixels(best, obs.camera), atol=1e-6)
