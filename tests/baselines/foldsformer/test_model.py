@@ -16,32 +16,11 @@ from baselines.foldsformer.config import PRESETS, FoldsformerConfig  # noqa: E40
 from baselines.foldsformer.inputs import (  # noqa: E402
     frame_stack,
     heights,
-    observation_frames,
 )
 from baselines.foldsformer.loss import loss_function  # noqa: E402
 from baselines.foldsformer.method import FoldsformerMethod  # noqa: E402
 from harness.camera import Camera  # noqa: E402
 from harness.types import Observation  # noqa: E402
-
-
-def build_model(config, seed):
-    return FoldsformerMethod().new_model(config, 0, seed)
-
-
-def build_policy(config, seed=0):
-    return FoldsformerMethod().build(asdict(config), seed)
-
-
-def load_policy(directory):
-    return FoldsformerMethod().load(directory)
-
-
-def logits_of(policy, observation):
-    """(2, H, W) logits of one observation, as acting computes them."""
-    frames, valid = observation_frames([observation], policy.typed_config.height_scale_m,
-                                       policy.typed_config.subgoal_slots)
-    with torch.no_grad():
-        return policy.model(torch.from_numpy(frames), torch.from_numpy(valid))[0].float()
 
 TINY = PRESETS["tiny"]
 IMAGE = 224
@@ -106,12 +85,12 @@ def trained_looking(policy, seed: int = 0):
 
 
 @pytest.fixture(scope="module")
-def policy():
-    return trained_looking(build_policy(TINY, seed=0))
+def policy(ff):
+    return trained_looking(ff.build_policy(TINY, seed=0))
 
 
-def test_forward_shapes_follow_the_input_with_any_number_of_subgoals():
-    model = build_model(TINY, 0).eval()
+def test_forward_shapes_follow_the_input_with_any_number_of_subgoals(ff):
+    model = ff.build_model(TINY, 0).eval()
     batch = training_batch(TINY, size=3)
     with torch.no_grad():
         logits = model(batch["frames"], batch["frames_valid"])
@@ -124,18 +103,18 @@ def test_forward_shapes_follow_the_input_with_any_number_of_subgoals():
     assert "\n" not in str(error.value)
 
 
-def test_the_subgoal_frames_drive_the_prediction_and_empty_slots_do_not(policy):
+def test_the_subgoal_frames_drive_the_prediction_and_empty_slots_do_not(ff, policy):
     depth, mask = square_cloth(100)
     goals = subgoals(3)
-    base = logits_of(policy, observation(depth, mask, goals))
+    base = ff.logits_of(policy, observation(depth, mask, goals))
     # an intermediate subgoal (it reaches the current frame through the temporal and
     # cross attention only) and the final one (also read by the decoders)
     for k in (0, 2):
         changed = list(goals)
         changed[k] = square_cloth(100, folded=60)[0]
-        other = logits_of(policy, observation(depth, mask, tuple(changed)))
+        other = ff.logits_of(policy, observation(depth, mask, tuple(changed)))
         assert (other - base).abs().max() > 1e-3, f"subgoal {k} changed nothing"
-    assert (logits_of(policy, observation(depth, mask, goals[:2])) - base).abs().max() > 1e-3
+    assert (ff.logits_of(policy, observation(depth, mask, goals[:2])) - base).abs().max() > 1e-3
     # what lies in an empty slot is masked out: noise there changes nothing
     frames, valid = frame_stack(depth, goals, 1.0, TINY.height_scale_m, TINY.subgoal_slots)
     noisy = frames.copy()
@@ -147,8 +126,8 @@ def test_the_subgoal_frames_drive_the_prediction_and_empty_slots_do_not(policy):
     assert torch.allclose(clean[0], base, atol=1e-6)  # act's input is this frame stack
 
 
-def test_one_training_step_lowers_the_loss_on_a_fixed_batch(one_step):
-    model = build_model(TINY, 0).train()
+def test_one_training_step_lowers_the_loss_on_a_fixed_batch(ff, one_step):
+    model = ff.build_model(TINY, 0).train()
     before, after = one_step(model, loss_function(TINY), training_batch(TINY, seed=1), TINY.lr)
     block = model.blocks[0]
     for name, module in [("patch embedding", model.patch_embed),
@@ -186,26 +165,26 @@ def test_the_loss_is_the_sum_of_the_two_gaussian_bces():
                           + bce(clipped[:, 1], target[:, 1]), atol=1e-5)
 
 
-def test_save_and_load_give_identical_outputs(tmp_path):
-    policy = trained_looking(build_policy(TINY, seed=5), seed=1)
+def test_save_and_load_give_identical_outputs(ff, tmp_path):
+    policy = trained_looking(ff.build_policy(TINY, seed=5), seed=1)
     obs = observation(*square_cloth(90), subgoals(4))
-    before = logits_of(policy, obs)
+    before = ff.logits_of(policy, obs)
     action = policy.act(obs)
     policy.save(tmp_path)
     loaded = FoldsformerMethod().load(tmp_path)
-    assert torch.equal(logits_of(loaded, obs), before)
+    assert torch.equal(ff.logits_of(loaded, obs), before)
     assert loaded.act(obs) == action
-    assert loaded.config == load_policy(tmp_path).config == asdict(TINY)
-    assert not torch.equal(logits_of(build_policy(TINY, seed=5), obs), before)
+    assert loaded.config == ff.load_policy(tmp_path).config == asdict(TINY)
+    assert not torch.equal(ff.logits_of(ff.build_policy(TINY, seed=5), obs), before)
     # the same seed builds the same network
-    assert torch.equal(logits_of(build_policy(TINY, seed=5), obs),
-                       logits_of(build_policy(TINY, seed=5), obs))
+    assert torch.equal(ff.logits_of(ff.build_policy(TINY, seed=5), obs),
+                       ff.logits_of(ff.build_policy(TINY, seed=5), obs))
 
 
-def test_the_pick_lands_on_the_cloth_mask(policy):
+def test_the_pick_lands_on_the_cloth_mask(ff, policy):
     depth, mask = square_cloth(100)
     goals = subgoals(3)
-    logits = logits_of(policy, observation(depth, mask, goals))
+    logits = ff.logits_of(policy, observation(depth, mask, goals))
     row, col = divmod(int(logits[0].argmax()), IMAGE)
     # a small cloth in the quadrant opposite the unconstrained pick argmax
     far = np.zeros_like(mask)
@@ -220,7 +199,7 @@ def test_the_pick_lands_on_the_cloth_mask(policy):
     rows, cols = np.nonzero(far)
     assert (int(v) - row) ** 2 + (int(u) - col) ** 2 == ((rows - row) ** 2
                                                         + (cols - col) ** 2).min()
-    assert logits_of(policy, obs)[1, int(pv), int(pu)] == logits_of(policy, obs)[1].max()
+    assert ff.logits_of(policy, obs)[1, int(pv), int(pu)] == ff.logits_of(policy, obs)[1].max()
     maps = policy.last_heatmaps()
     assert maps["pick"].shape == maps["place"].shape == mask.shape
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
-from dataclasses import asdict, replace
+from dataclasses import replace
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -24,32 +24,11 @@ from baselines.foldsformer.config import PRESETS  # noqa: E402
 from baselines.foldsformer.data import FoldsformerSamples  # noqa: E402
 from baselines.foldsformer.inputs import (  # noqa: E402
     heights,
-    observation_frames,
 )
 from baselines.foldsformer.method import FoldsformerMethod  # noqa: E402
 from harness.cli import main  # noqa: E402
 from harness.data import DemoDataset  # noqa: E402
 from harness.methods.registry import get_method, list_methods, register_method  # noqa: E402
-
-
-def build_model(config, seed):
-    return FoldsformerMethod().new_model(config, 0, seed)
-
-
-def build_policy(config, seed=0):
-    return FoldsformerMethod().build(asdict(config), seed)
-
-
-def load_policy(directory):
-    return FoldsformerMethod().load(directory)
-
-
-def logits_of(policy, observation):
-    """(2, H, W) logits of one observation, as acting computes them."""
-    frames, valid = observation_frames([observation], policy.typed_config.height_scale_m,
-                                       policy.typed_config.subgoal_slots)
-    with torch.no_grad():
-        return policy.model(torch.from_numpy(frames), torch.from_numpy(valid))[0].float()
 
 
 def _harness(*argv: str) -> SimpleNamespace:
@@ -142,7 +121,7 @@ def test_training_samples_hold_the_episodes_own_subgoals(run):
                               heights(goal, 1.0, config.height_scale_m))
 
 
-def test_the_checkpoint_acts_on_the_cloth_and_reads_the_subgoals(run):
+def test_the_checkpoint_acts_on_the_cloth_and_reads_the_subgoals(ff, run):
     policy = get_method("foldsformer").load(run.out / "checkpoint")
     samples = DemoTorchDataset(run.dataset, context_frames=0, with_subgoals=True,
                                val_fraction=0)
@@ -152,4 +131,4 @@ def test_the_checkpoint_acts_on_the_cloth_and_reads_the_subgoals(run):
     u, v = action.right.pick
     assert obs.mask[int(v), int(u)]
     other = replace(obs, subgoals=obs.subgoals[::-1])
-    assert (logits_of(policy, other) - logits_of(policy, obs)).abs().max() > 0
+    assert (ff.logits_of(policy, other) - ff.logits_of(policy, obs)).abs().max() > 0
