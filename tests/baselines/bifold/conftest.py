@@ -114,6 +114,32 @@ def siglip_dir(tmp_path_factory):
     return directory, {k: v.clone() for k, v in model.state_dict().items()}
 
 
+def build_policy(config, context_frames: int = 3, seed: int = 0):
+    """A BiFold policy of the typed `config`, with or without context keyframes."""
+    from dataclasses import asdict
+
+    from baselines.bifold.method import BiFoldMethod, BiFoldNoContextMethod
+
+    method = BiFoldMethod() if context_frames else BiFoldNoContextMethod()
+    return method.build(asdict(config), seed)
+
+
+def load_policy(directory):
+    from baselines.bifold.method import BiFoldMethod
+
+    return BiFoldMethod().load(directory)
+
+
+def logits_of(policy, observation: Observation):
+    """(2, H, W) logits of one observation, as acting computes them."""
+    from baselines.bifold.inputs import observation_inputs
+
+    rgb, ctx, valid = observation_inputs([observation], policy.model.context_frames)
+    policy.model.text.remember([observation.instruction])
+    with torch.no_grad():
+        return policy.model(rgb, [observation.instruction], ctx, valid)[0].float()
+
+
 @pytest.fixture(scope="session")
 def bf():
     """The helpers above, for test modules (`--import-mode=importlib` puts no conftest on
@@ -122,4 +148,6 @@ def bf():
 
     return SimpleNamespace(tiny=tiny, rgb_batch=rgb_batch, context_batch=context_batch,
                            training_batch=training_batch, observation=observation,
+                           build_policy=build_policy, load_policy=load_policy,
+                           logits_of=logits_of,
                            INSTRUCTIONS=INSTRUCTIONS, IMAGE=IMAGE, LORA_LAYERS=LORA_LAYERS)

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import warnings
 from collections import Counter
-from dataclasses import asdict
 
 import pytest
 
@@ -15,28 +14,9 @@ pytest.importorskip("transformers")
 pytest.importorskip("peft")
 
 from baselines.bifold.config import BiFoldConfig  # noqa: E402
-from baselines.bifold.inputs import observation_inputs  # noqa: E402
 from baselines.bifold.loss import loss_function  # noqa: E402
-from baselines.bifold.method import BiFoldMethod, BiFoldNoContextMethod  # noqa: E402
 from harness.methods.config import resolve_config  # noqa: E402
 from harness.methods.registry import get_method  # noqa: E402
-
-
-def build_policy(config, context_frames=3, seed=0):
-    method = BiFoldMethod() if context_frames else BiFoldNoContextMethod()
-    return method.build(asdict(config), seed)
-
-
-def load_policy(directory):
-    return BiFoldMethod().load(directory)
-
-
-def logits_of(policy, observation):
-    """(2, H, W) logits of one observation, as acting computes them."""
-    rgb, ctx, valid = observation_inputs([observation], policy.model.context_frames)
-    policy.model.text.remember([observation.instruction])
-    with torch.no_grad():
-        return policy.model(rgb, [observation.instruction], ctx, valid)[0].float()
 
 OWN = ("text_token", "image_token", "frame_pos", "vision_proj.", "text_proj.", "fusion.",
        "norm.", "pick.", "place.")  # the method's own parameters, all trained
@@ -119,7 +99,7 @@ def test_siglip_loads_from_a_local_directory_offline_with_lora(siglip_dir, offli
     # and the checkpoint restores the adapted model, still offline, from the same directory
     model.eval()
     obs = bf.observation("Fold the bottom right corner onto the top left one.")
-    before = logits_of(policy, obs)
+    before = bf.logits_of(policy, obs)
     policy.save(tmp_path)
-    again = load_policy(tmp_path)
-    assert torch.equal(logits_of(again, obs), before)
+    again = bf.load_policy(tmp_path)
+    assert torch.equal(bf.logits_of(again, obs), before)

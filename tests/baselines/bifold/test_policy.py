@@ -4,7 +4,6 @@ batched acting, and a save/load round trip through the registered methods."""
 from __future__ import annotations
 
 import json
-from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -13,26 +12,8 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("transformers")
 
-from baselines.bifold.inputs import observation_inputs  # noqa: E402
 from baselines.bifold.method import BiFoldMethod, BiFoldNoContextMethod  # noqa: E402
 from harness.methods.registry import get_method  # noqa: E402
-
-
-def build_policy(config, context_frames=3, seed=0):
-    method = BiFoldMethod() if context_frames else BiFoldNoContextMethod()
-    return method.build(asdict(config), seed)
-
-
-def load_policy(directory):
-    return BiFoldMethod().load(directory)
-
-
-def logits_of(policy, observation):
-    """(2, H, W) logits of one observation, as acting computes them."""
-    rgb, ctx, valid = observation_inputs([observation], policy.model.context_frames)
-    policy.model.text.remember([observation.instruction])
-    with torch.no_grad():
-        return policy.model(rgb, [observation.instruction], ctx, valid)[0].float()
 
 PARAPHRASE = "Please take the top-left corner and bring it to the middle"
 PROTOCOL = Path(__file__).resolve().parents[3] / "tasks" / "data" / "deng_task_protocol.json"
@@ -40,7 +21,7 @@ PROTOCOL = Path(__file__).resolve().parents[3] / "tasks" / "data" / "deng_task_p
 
 @pytest.fixture(scope="module")
 def policy(bf):
-    return build_policy(bf.tiny(), 3, seed=0)
+    return bf.build_policy(bf.tiny(), 3, seed=0)
 
 
 def _far_mask(logits: torch.Tensor) -> np.ndarray:
@@ -55,7 +36,7 @@ def _far_mask(logits: torch.Tensor) -> np.ndarray:
     return mask
 
 
-def _check_on_mask(policy, obs):
+def _check_on_mask(bf, policy, obs):
     """The pick is on the mask, at the mask pixel nearest the heatmap's own argmax (the
     network's choice moved as little as possible, baselines/common/heatmaps.py); the
     place is the place heatmap's argmax, anywhere."""
@@ -63,7 +44,7 @@ def _check_on_mask(policy, obs):
     (u, v), (pu, pv) = action.right.pick, action.right.place
     assert action.left is None
     assert obs.mask[int(v), int(u)], "the pick must lie on the cloth mask"
-    logits = logits_of(policy, obs)
+    logits = bf.logits_of(policy, obs)
     w = logits.shape[-1]
     row, col = divmod(int(logits[0].argmax()), w)
     rows, cols = np.nonzero(obs.mask)
@@ -75,8 +56,8 @@ def _check_on_mask(policy, obs):
 
 def test_the_pick_lands_on_the_mask(bf, policy):
     obs = bf.observation(bf.INSTRUCTIONS[0])
-    logits = logits_of(policy, obs)
-    _check_on_mask(policy, bf.observation(bf.INSTRUCTIONS[0], mask=_far_mask(logits)))
+    logits = bf.logits_of(policy, obs)
+    _check_on_mask(bf, policy, bf.observation(bf.INSTRUCTIONS[0], mask=_far_mask(logits)))
     # a mask that holds the argmax leaves the pick where the network put it
     row, col = divmod(int(logits[0].argmax()), logits.shape[-1])
     mask = np.zeros(obs.mask.shape, bool)
@@ -110,13 +91,13 @@ def test_a_held_out_paraphrase_still_gives_an_action_on_the_mask(bf, policy):
     for phrase in ("please take", "bring it to the middle", "top-left"):
         assert not any(phrase in t for t in templates), phrase
     obs = bf.observation(PARAPHRASE)
-    mask = _far_mask(logits_of(policy, obs))
+    mask = _far_mask(bf.logits_of(policy, obs))
     obs = bf.observation(PARAPHRASE, mask=mask)
-    action = _check_on_mask(policy, obs)
+    action = _check_on_mask(bf, policy, obs)
     assert all(np.isfinite(action.right.pick + action.right.place))
     # the words matter: a template instruction gives other heatmaps
     other = bf.observation(bf.INSTRUCTIONS[0], mask=mask)
-    assert (logits_of(policy, obs) - logits_of(policy, other)).abs().max() > 1e-4
+    assert (bf.logits_of(policy, obs) - bf.logits_of(policy, other)).abs().max() > 1e-4
 
 
 def test_act_batch_is_act_per_observation(bf, policy):
@@ -128,20 +109,20 @@ def test_act_batch_is_act_per_observation(bf, policy):
 @pytest.mark.parametrize("method_class,frames", [(BiFoldMethod, 3),
                                                  (BiFoldNoContextMethod, 0)])
 def test_save_and_load_give_identical_outputs(bf, tmp_path, method_class, frames):
-    policy = build_policy(bf.tiny(), frames, seed=5)
+    policy = bf.build_policy(bf.tiny(), frames, seed=5)
     with torch.no_grad():  # weights no fresh build has: loading must really restore them
         for p in policy.model.parameters():
             p.add_(0.01 * torch.randn_like(p))
     obs = bf.observation(PARAPHRASE, seed=3)
-    before = logits_of(policy, obs)
+    before = bf.logits_of(policy, obs)
     policy.save(tmp_path)
     loaded = method_class().load(tmp_path)
     assert loaded.model.context_frames == frames
-    assert torch.equal(logits_of(loaded, obs), before)
+    assert torch.equal(bf.logits_of(loaded, obs), before)
     assert loaded.act(obs) == policy.act(obs)
-    fresh = build_policy(bf.tiny(), frames, seed=0)
-    assert not torch.equal(logits_of(fresh, obs), before)
-    assert load_policy(tmp_path).config == policy.config
+    fresh = bf.build_policy(bf.tiny(), frames, seed=0)
+    assert not torch.equal(bf.logits_of(fresh, obs), before)
+    assert bf.load_policy(tmp_path).config == policy.config
 
 
 def test_both_methods_are_registered():
