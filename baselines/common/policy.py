@@ -8,7 +8,7 @@ matrix-multiply and convolution kernels block their sums by batch size; all four
 maps differ so), and an argmax on such logits could flip: results would then depend on
 `--workers`, which harness/executors/episode_servers.py forbids. So one policy serves every episode
 (`Method.batched`), and each action is the one acting alone would give, bit for bit
-(tests/baselines/*/test_act_batch.py). benchmarks/act_throughput.py measures what a
+(tests/baselines/common/test_act_batch.py). benchmarks/act_throughput.py measures what a
 single pass over the batch would gain.
 """
 

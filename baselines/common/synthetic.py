@@ -1,7 +1,7 @@
 """Synthetic observations for checking and timing acting without a simulator: square
 cloths of several sizes and places on the table, seen by the harness's default camera,
 with random colours, context keyframes, subgoal frames and instructions. The act_batch
-tests (tests/baselines/*/test_act_batch.py) and benchmarks/act_throughput.py share them.
+tests (tests/baselines/common/test_act_batch.py) and benchmarks/act_throughput.py share them.
 """
 
 from __future__ import annotations
