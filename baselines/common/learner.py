@@ -15,14 +15,14 @@ from torch import nn
 from torch.utils.data import Dataset
 
 from baselines.common.data import DemoTorchDataset
-from baselines.common.readout import Maps
+from baselines.common.readout import Readout
 from baselines.common.trainer import LossFn
-from harness.types import Action, Observation
+from harness.types import Observation
 
 C = TypeVar("C")  # the method's config dataclass (a TrainingOptions)
 
-# (model, config, observations) -> (one action per observation, the last one's maps)
-Act = Callable[[Any, Any, Sequence[Observation]], tuple[list[Action], Callable[[], Maps]]]
+# (model, config, observations) -> their actions, the last one's maps, the margins
+Act = Callable[[Any, Any, Sequence[Observation]], Readout]
 
 
 @dataclass(frozen=True)
@@ -37,9 +37,9 @@ class Learner(Generic[C]):
     samples(base, config): the method's per-sample view of the shared DemoTorchDataset
     (baselines/common/data.py `SampleView`); None trains on the shared samples as they are.
     act(model, config, observations): ONE forward pass for all the observations, in eval
-    mode without gradient, then the read-out (baselines/common/readout.py); returns the
-    actions and a function giving the last observation's picture maps. The policy calls
-    it with one observation at a time (baselines/common/policy.py says why).
+    mode without gradient, then the read-out (baselines/common/readout.py `Readout`): the
+    actions, the last observation's picture maps and each action's decision margin
+    (baselines/common/policy.py says what the margins are for).
     """
 
     name: str
