@@ -16,6 +16,10 @@ keyframes, oracle steps included, and the depth after each step.
   per sample, drawn from (seed, epoch, index), applied to the frame, the context and
   subgoal frames and the pick/place labels together (baselines/common/augment.py). A draw
   that would move an acting arm's label off the image is redrawn (8 tries, then none).
+* Images: `with_rgb=False` leaves out the RGB frames (and their resampling) for a
+  method that reads depth only.
+* Views: a method's `SampleView` builds its inputs from `arrays_at` (numpy, subgoals
+  unpadded) and converts once with `tensors`.
 * Validation: whole episodes, chosen from `seed` alone (`split="val"`, `val_fraction`), so
   no step of a validation episode is trained on and the split is the same in every run.
 
@@ -92,7 +96,8 @@ class DemoTorchDataset(Dataset):
     def __init__(self, datasets: DemoDataset | Sequence[DemoDataset], context_frames: int,
                  with_subgoals: bool = False, augment: bool = False, seed: int = 0,
                  split: str = "train", val_fraction: float = 0.1, *,
-                 max_rotation_deg: float = 5.0, max_shift_px: float = 5.0) -> None:
+                 max_rotation_deg: float = 5.0, max_shift_px: float = 5.0,
+                 with_rgb: bool = True) -> None:
         self.datasets = [datasets] if isinstance(datasets, DemoDataset) else list(datasets)
         if not self.datasets:
             raise ValueError("DemoTorchDataset needs at least one DemoDataset")
@@ -102,6 +107,7 @@ class DemoTorchDataset(Dataset):
             raise ValueError(f"context_frames must be >= 0, got {context_frames}")
         self.context_frames = context_frames
         self.with_subgoals = with_subgoals
+        self.with_rgb = with_rgb
         self.augment = augment
         self.seed = seed
         self.split = split
@@ -116,6 +122,7 @@ class DemoTorchDataset(Dataset):
             if ((d, e) in held_out) == (split == "val")]
         self.max_steps = max(max(ds.episode_steps, default=0) for ds in self.datasets)
         self._episodes: OrderedDict[tuple[int, int], DemoEpisode] = OrderedDict()
+        self._cameras: dict[tuple[int, int], Camera] = {}
 
     def __len__(self) -> int:
         return len(self.samples)
@@ -165,15 +172,32 @@ class DemoTorchDataset(Dataset):
                 return angle, shift
         return None
 
+    def camera(self, dataset: int, episode: int) -> Camera:
+        """The camera of an episode, built once from its stored parameters."""
+        key = (dataset, episode)
+        if key not in self._cameras:
+            self._cameras[key] = Camera(**self.episode(dataset, episode).camera)
+        return self._cameras[key]
+
     def __getitem__(self, index: int) -> dict[str, Any]:
+        return self.tensors(self.arrays_at(index))
+
+    def arrays_at(self, index: int) -> dict[str, Any]:
+        """Sample `index` under this epoch's draw, as numpy arrays (`arrays`)."""
         if not -len(self) <= index < len(self):
             raise IndexError(f"sample {index} out of range for {len(self)} samples")
         index %= len(self)
-        return self.sample(index, self.transform(index))
+        return self.arrays(index, self.transform(index))
 
     def sample(self, index: int, transform: Transform | None = None) -> dict[str, Any]:
-        """Sample `index` under `transform` ((angle_deg, (du, dv)) or None): the path
-        `__getitem__` takes with the epoch's draw, open to a known transform."""
+        """Sample `index` under `transform` ((angle_deg, (du, dv)) or None) as tensors: the
+        path `__getitem__` takes with the epoch's draw, open to a known transform."""
+        return self.tensors(self.arrays(index, transform))
+
+    def arrays(self, index: int, transform: Transform | None = None) -> dict[str, Any]:
+        """Sample `index` under `transform` with numpy arrays where the tensors go, and
+        `subgoals` the episode's G frames unpadded: what a method's view builds its own
+        inputs from before `tensors` (which pads the subgoals to the longest episode)."""
         d, e, s = self.samples[index]
         episode = self.episode(d, e)
         step = episode.steps[s]
@@ -183,11 +207,12 @@ class DemoTorchDataset(Dataset):
         window, valid = context_window(obs.context, slots)
         blank_rgb, blank = np.zeros((h, w, 3), np.uint8), np.zeros((h, w), np.float32)
         blank_mask = np.zeros((h, w), bool)
-        ctx_rgb = [blank_rgb if k is None else k.rgb for k in window]
+        ctx_rgb = [blank_rgb if k is None else k.rgb for k in window] if self.with_rgb else []
         ctx_depth = [blank if k is None else k.depth for k in window]
         ctx_mask = [blank_mask if k is None else k.mask for k in window]
         subgoals = list(obs.subgoals) if self.with_subgoals else []
-        images = [obs.rgb, obs.depth, obs.mask, *ctx_rgb, *ctx_depth, *ctx_mask, *subgoals]
+        frame = [obs.rgb] if self.with_rgb else []
+        images = [*frame, obs.depth, obs.mask, *ctx_rgb, *ctx_depth, *ctx_mask, *subgoals]
         pick, place = step.arm_pick_px.copy(), step.arm_place_px.copy()
         if transform is not None:
             angle, shift = transform
@@ -195,29 +220,51 @@ class DemoTorchDataset(Dataset):
             active = step.arm_active
             pick[active] = transform_points(pick[active], angle, shift, h, w)
             place[active] = transform_points(place[active], angle, shift, h, w)
-        else:  # copies: a caller may write into the tensors, never into the cached episode
+        else:  # copies: a caller may write into the arrays, never into the cached episode
             images = [np.array(x) for x in images]
-        rgb, depth, mask = images[:3]
-        ctx = images[3:3 + 3 * slots]
-        goals = images[3 + 3 * slots:]
-        out: dict[str, Any] = {
-            "rgb": _chw(rgb), "depth": torch.from_numpy(depth), "mask": torch.from_numpy(mask),
-            "context_rgb": _stack([_chw(x) for x in ctx[:slots]], (0, 3, h, w), torch.uint8),
-            "context_depth": _stack([torch.from_numpy(x) for x in ctx[slots:2 * slots]],
-                                    (0, h, w), torch.float32),
-            "context_mask": _stack([torch.from_numpy(x) for x in ctx[2 * slots:]],
-                                   (0, h, w), torch.bool),
-            "context_valid": torch.from_numpy(valid),
+        out: dict[str, Any] = {}
+        if self.with_rgb:
+            out["rgb"] = images.pop(0)
+        out["depth"], out["mask"] = images[:2]
+        images = images[2:]
+        if self.with_rgb:
+            out["context_rgb"], images = images[:slots], images[slots:]
+        out["context_depth"], out["context_mask"] = images[:slots], images[slots:2 * slots]
+        goals = images[2 * slots:]
+        out |= {
+            "context_valid": valid,
             "context_instructions": ["" if k is None else k.instruction for k in window],
-            "pick_px": torch.from_numpy(pick), "place_px": torch.from_numpy(place),
-            "arm_active": torch.from_numpy(step.arm_active.copy()),
+            "pick_px": pick, "place_px": place, "arm_active": step.arm_active.copy(),
             "instruction": obs.instruction, "task": obs.task,
             "dataset": d, "episode": e, "step": s,
         }
         if self.with_subgoals:
+            out["subgoal"] = np.array(goals[s])
+            out["subgoals"] = goals
+        return out
+
+    def tensors(self, arrays: dict[str, Any]) -> dict[str, Any]:
+        """A sample of `arrays` as the tensors of the module docstring (fixed sizes, so
+        the default collation stacks them)."""
+        h, w = arrays["depth"].shape
+        out = dict(arrays)
+        if "rgb" in arrays:
+            out["rgb"] = _chw(arrays["rgb"])
+            out["context_rgb"] = _stack([_chw(x) for x in arrays["context_rgb"]],
+                                        (0, 3, h, w), torch.uint8)
+        out["depth"] = torch.from_numpy(arrays["depth"])
+        out["mask"] = torch.from_numpy(arrays["mask"])
+        out["context_depth"] = _stack([torch.from_numpy(x) for x in arrays["context_depth"]],
+                                      (0, h, w), torch.float32)
+        out["context_mask"] = _stack([torch.from_numpy(x) for x in arrays["context_mask"]],
+                                     (0, h, w), torch.bool)
+        for key in ("context_valid", "pick_px", "place_px", "arm_active"):
+            out[key] = torch.from_numpy(arrays[key])
+        if self.with_subgoals:
+            goals = arrays["subgoals"]
             stacked = np.zeros((self.max_steps, h, w), np.float32)
             stacked[:len(goals)] = np.stack(goals)
-            out["subgoal"] = torch.from_numpy(np.array(goals[s]))
+            out["subgoal"] = torch.from_numpy(arrays["subgoal"])
             out["subgoals"] = torch.from_numpy(stacked)
             out["subgoals_valid"] = torch.arange(self.max_steps) < len(goals)
         return out
@@ -241,7 +288,7 @@ class SampleView(Dataset):
     def camera(self, index: int) -> Camera:
         """The camera of sample `index`'s episode (indices wrap, as the base's do)."""
         d, e, _ = self.base.samples[index % len(self)]
-        return Camera(**self.base.episode(d, e).camera)
+        return self.base.camera(d, e)
 
 
 def split_views(dataset: Any, view: Any, *, augment: bool, val_fraction: float, seed: int,

@@ -124,13 +124,14 @@ class LearnedMethod(Method):
         train, in the method's view (`Learner.samples`)."""
         from baselines.common.data import split_views
 
-        samples = self.parts().samples
+        parts = self.parts()
+        samples = parts.samples
         view = (lambda base: base) if samples is None else (
             lambda base: samples(base, config))
         return split_views(dataset, view, augment=config.augment,
                            val_fraction=config.val_fraction, seed=seed,
                            context_frames=self.context_frames,
-                           with_subgoals=self.subgoal_frames)
+                           with_subgoals=self.subgoal_frames, with_rgb=parts.reads_rgb)
 
     def train(self, dataset: Any, config: dict[str, Any], out_dir: Path, seed: int,
               device: str = "cpu") -> Policy:

@@ -36,6 +36,8 @@ class Learner(Generic[C]):
     loss(config): `loss_fn(model, batch)` for the shared trainer.
     samples(base, config): the method's per-sample view of the shared DemoTorchDataset
     (baselines/common/data.py `SampleView`); None trains on the shared samples as they are.
+    reads_rgb: False for a network that reads no RGB, whose samples then carry none (and
+    skip its augmentation).
     act(model, config, observations): ONE forward pass for all the observations, in eval
     mode without gradient, then the read-out (baselines/common/readout.py `Readout`): the
     actions, the last observation's picture maps and each action's decision margin
@@ -47,3 +49,4 @@ class Learner(Generic[C]):
     loss: Callable[[C], LossFn]
     act: Act
     samples: Callable[[DemoTorchDataset, C], Dataset] | None = None
+    reads_rgb: bool = True

@@ -46,14 +46,14 @@ class DengSamples(SampleView):
         self.config = config
 
     def __getitem__(self, index: int) -> dict[str, Any]:
-        sample = self.base[index]
+        sample = self.base.arrays_at(index)
         camera = self.camera(index)
-        depth, mask = sample["depth"].numpy(), sample["mask"].numpy()
+        depth, mask = sample["depth"], sample["mask"]
         depth_input, points, valid = graph_inputs(depth, mask, camera, self.config)
         pick_node = np.zeros(2, np.int64)
-        for arm in np.flatnonzero(sample["arm_active"].numpy()):
-            target = pixel_point(sample["pick_px"][arm].numpy(), depth, camera)
+        for arm in np.flatnonzero(sample["arm_active"]):
+            target = pixel_point(sample["pick_px"][arm], depth, camera)
             pick_node[arm] = nearest_point(points[valid], target)
-        return {**sample, "depth_input": torch.from_numpy(depth_input),
+        return {**self.base.tensors(sample), "depth_input": torch.from_numpy(depth_input),
                 "points": torch.from_numpy(points), "points_valid": torch.from_numpy(valid),
                 "pick_node": torch.from_numpy(pick_node)}

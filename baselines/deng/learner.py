@@ -66,4 +66,4 @@ def act(model: DengModel, config: DengConfig,
 
 
 LEARNER = Learner(name="deng", model=build_model, loss=loss_function, act=act,
-                  samples=DengSamples)
+                  samples=DengSamples, reads_rgb=False)

@@ -38,10 +38,10 @@ class FoldsformerSamples(SampleView):
         self.config = config
 
     def __getitem__(self, index: int) -> dict[str, Any]:
-        sample = self.base[index]
-        goals = sample["subgoals"][sample["subgoals_valid"]].numpy()
-        frames, valid = frame_stack(sample["depth"].numpy(), list(goals),
+        sample = self.base.arrays_at(index)
+        frames, valid = frame_stack(sample["depth"], sample["subgoals"],
                                     self.camera(index).eye_height, self.config.height_scale_m,
                                     self.config.subgoal_slots)
+        sample = self.base.tensors(sample)
         return {"frames": torch.from_numpy(frames), "frames_valid": torch.from_numpy(valid),
                 **{k: sample[k] for k in KEYS}}

@@ -36,4 +36,4 @@ def act(model: FoldsformerModel, config: FoldsformerConfig,
 
 
 LEARNER = Learner(name="foldsformer", model=build_model, loss=loss_function, act=act,
-                  samples=FoldsformerSamples)
+                  samples=FoldsformerSamples, reads_rgb=False)
