@@ -10,7 +10,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from baselines.common.options import MINILM, TextOptions, TrainingOptions, check_choice
+from baselines.common.options import (
+    MINILM,
+    TextOptions,
+    TrainingOptions,
+    check_at_least,
+    check_choice,
+)
 
 # CLIPort used CLIP RN50, whose weights are not on the Hugging Face hub; transformers' CLIP
 # is a ViT. ViT-B/16 gives a 14 x 14 token grid at 224 px, the finest of the hub's CLIPs.
@@ -76,8 +82,7 @@ class CLIPortConfig(TrainingOptions, TextOptions):
         check_choice("vision_train", self.vision_train, TRAIN_MODES)
         check_choice("text_train", self.text_train, TRAIN_MODES)
         check_choice("sentence_pooling", self.sentence_pooling, SENTENCE_POOLINGS)
-        if self.image_size < 16:
-            raise ValueError(f"image_size must be at least 16 (got {self.image_size})")
+        check_at_least(self, ("image_size",), 16)
         if len(self.spatial_widths) < 2 or min(self.spatial_widths) < 1:
             raise ValueError("spatial_widths needs at least 2 positive widths (got "
                              f"{self.spatial_widths})")
@@ -89,9 +94,7 @@ class CLIPortConfig(TrainingOptions, TextOptions):
             raise ValueError(f"lang_stages must be in 0..{levels} (got {self.lang_stages})")
         if self.crop_size < 3 or self.crop_size % 2 == 0:
             raise ValueError(f"crop_size must be odd and at least 3 (got {self.crop_size})")
-        for name in ("n_rotations", "transport_dim"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be at least 1 (got {getattr(self, name)})")
+        check_at_least(self, ("n_rotations", "transport_dim"))
 
 
 # a random CLIP text tower for the tests: no weights to load, built in milliseconds; the

@@ -27,6 +27,27 @@ def check_choice(name: str, value: Any, valid: tuple) -> None:
         raise ValueError(f"{name} must be one of {', '.join(map(str, valid))} (got {value!r})")
 
 
+def check_at_least(config: Any, names: tuple[str, ...], minimum: int = 1) -> None:
+    """A one-line ValueError unless every field `names` of `config` is >= `minimum`."""
+    for name in names:
+        if getattr(config, name) < minimum:
+            raise ValueError(f"{name} must be at least {minimum} (got {getattr(config, name)})")
+
+
+def check_multiple(config: Any, name: str, of: str) -> None:
+    """A one-line ValueError unless field `name` of `config` is a multiple of field `of`."""
+    value, base = getattr(config, name), getattr(config, of)
+    if value % base:
+        raise ValueError(f"{name} {value} is not a multiple of {of} {base}")
+
+
+def check_fraction(config: Any, names: tuple[str, ...]) -> None:
+    """A one-line ValueError unless every field `names` of `config` is in [0, 1)."""
+    for name in names:
+        if not 0.0 <= getattr(config, name) < 1.0:
+            raise ValueError(f"{name} must be in [0, 1) (got {getattr(config, name)})")
+
+
 LR_SCHEDULES = ("constant", "cosine")
 
 

@@ -15,7 +15,9 @@ from baselines.common.options import (
     FusionOptions,
     TextOptions,
     TrainingOptions,
+    check_at_least,
     check_choice,
+    check_multiple,
 )
 
 # CLIP's text transformer. Deng et al. used the text tower of OpenAI's CLIP RN50, which is
@@ -109,15 +111,9 @@ class DengConfig(TrainingOptions, FusionOptions, TextOptions):
         if self.graph_encoder == "pretrained" and not self.graph_encoder_path:
             raise ValueError("graph_encoder 'pretrained' needs graph_encoder_path (a "
                              "safetensors file of the encoder's weights)")
-        if self.image_size % self.patch_size:
-            raise ValueError(f"image_size {self.image_size} is not a multiple of "
-                             f"patch_size {self.patch_size}")
-        if self.fusion_dim % self.fusion_heads:
-            raise ValueError(f"fusion_dim {self.fusion_dim} is not a multiple of "
-                             f"fusion_heads {self.fusion_heads}")
-        for name in ("num_points", "gnn_dim", "gnn_blocks", "fusion_layers"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be at least 1 (got {getattr(self, name)})")
+        check_multiple(self, "image_size", of="patch_size")
+        check_multiple(self, "fusion_dim", of="fusion_heads")
+        check_at_least(self, ("num_points", "gnn_dim", "gnn_blocks", "fusion_layers"))
         for name in ("voxel_size", "radius"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive (got {getattr(self, name)})")

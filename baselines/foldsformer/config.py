@@ -10,7 +10,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from baselines.common.options import TrainingOptions
+from baselines.common.options import (
+    TrainingOptions,
+    check_at_least,
+    check_fraction,
+    check_multiple,
+)
 
 # the longest episode of the five tasks (Corner and T-shirt: 4 steps): every subgoal of
 # every task has a slot, and shorter episodes are padded (and masked) to it
@@ -47,21 +52,14 @@ class FoldsformerConfig(TrainingOptions):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        for name in ("image_size", "patch_size", "width", "layers", "heads",
-                     "subgoal_slots"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be at least 1 (got {getattr(self, name)})")
-        if self.image_size % self.patch_size:
-            raise ValueError(f"image_size {self.image_size} is not a multiple of "
-                             f"patch_size {self.patch_size}")
+        check_at_least(self, ("image_size", "patch_size", "width", "layers", "heads",
+                              "subgoal_slots"))
+        check_multiple(self, "image_size", of="patch_size")
         if self.patch_size & (self.patch_size - 1):
             raise ValueError(f"patch_size must be a power of two for the decoders "
                              f"(got {self.patch_size})")
-        if self.width % self.heads:
-            raise ValueError(f"width {self.width} is not a multiple of heads {self.heads}")
-        for name in ("dropout", "drop_path"):
-            if not 0.0 <= getattr(self, name) < 1.0:
-                raise ValueError(f"{name} must be in [0, 1) (got {getattr(self, name)})")
+        check_multiple(self, "width", of="heads")
+        check_fraction(self, ("dropout", "drop_path"))
         if not self.height_scale_m > 0:
             raise ValueError(f"height_scale_m must be positive (got {self.height_scale_m})")
 

@@ -13,6 +13,7 @@ from harness.sim.garments import (
     scaled_outline,
 )
 from harness.sim.outlines import GARMENT_OUTLINES
+from harness.sim.polygon_mesher import min_angles
 
 SIZES = {"tshirt": (0.5, 0.42), "trousers": (0.4, 0.55), "skirt": (0.45, 0.4),
          "top": (0.4, 0.45)}
@@ -25,14 +26,14 @@ def _polygon_area(p: np.ndarray) -> float:
 
 
 def _min_angle_deg(mesh) -> float:
-    v, f = mesh.vertices[:, :2], mesh.faces
-    angles = []
-    for i in range(3):
-        a, b, c = v[f[:, i]], v[f[:, (i + 1) % 3]], v[f[:, (i + 2) % 3]]
-        u, w = b - a, c - a
-        cos = (u * w).sum(1) / np.linalg.norm(u, axis=1) / np.linalg.norm(w, axis=1)
-        angles.append(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
-    return float(np.min(angles))
+    return float(np.min(min_angles(mesh.vertices[:, :2], mesh.faces)))
+
+
+def test_min_angles_of_known_triangles():
+    xy = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, np.sqrt(3) / 2], [0.0, 1.0], [3.0, 0.0]])
+    faces = np.array([[0, 1, 2], [0, 1, 3], [0, 4, 3]])  # equilateral, right isosceles, 3:1
+    np.testing.assert_allclose(min_angles(xy, faces),
+                               [60.0, 45.0, np.degrees(np.arctan(1 / 3))])
 
 
 @pytest.fixture(scope="module", params=[(k, n) for k in GARMENT_KINDS for n in RESOLUTIONS],
