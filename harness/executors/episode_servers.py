@@ -51,6 +51,7 @@ from harness.sim.isolation import (
     stop_processes,
 )
 from harness.types import Observation
+from harness.util.profiling import child_profile
 
 
 @dataclass
@@ -288,7 +289,8 @@ def _serve(conn: Connection, spec: RolloutSpec, policy_here: bool) -> None:
     harness that started it is gone (harness.sim.isolation.prepare_child)."""
     prepare_child(conn)
     try:
-        serve_episode(ParentPipe(conn), spec, policy_here)  # type: ignore[arg-type]
+        with child_profile("server"):
+            serve_episode(ParentPipe(conn), spec, policy_here)  # type: ignore[arg-type]
     finally:
         conn.close()
 

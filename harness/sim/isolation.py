@@ -32,7 +32,8 @@ from collections.abc import Callable, Iterable, Iterator
 from multiprocessing.connection import Connection, wait
 from typing import Any, TypeVar
 
-from harness.util.held_signals import held
+from harness.util.held_signals import held, hold_signal
+from harness.util.profiling import child_profile
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -93,6 +94,8 @@ class ParentGone(SystemExit):
 
 
 def _parent_gone(signum: int, frame: object) -> None:
+    if hold_signal(signum):  # inside held(): raised when it ends
+        return
     raise ParentGone
 
 
@@ -173,7 +176,8 @@ def _child(conn: Connection, fn: Callable[..., Any], args: tuple, kwargs: dict) 
     prepare_child(conn)
     pipe = ParentPipe(conn)
     try:
-        result = fn(*args, **kwargs)
+        with child_profile(getattr(fn, "__name__", "isolated").strip("_")):
+            result = fn(*args, **kwargs)
         payload: tuple = ("ok", result)
     except ParentGone:
         raise
