@@ -11,7 +11,7 @@ from baselines.bifold.inputs import observation_inputs
 from baselines.bifold.loss import loss_function
 from baselines.bifold.model import BiFoldModel
 from baselines.common.learner import Learner
-from baselines.common.readout import Readout, heatmap_readout
+from baselines.common.readout import heatmap_actions, sigmoid_maps
 from harness.types import Observation
 
 
@@ -19,12 +19,12 @@ def build_model(config: BiFoldConfig, context_frames: int, loading: bool) -> BiF
     return BiFoldModel(config, context_frames)
 
 
-def act(model: BiFoldModel, config: BiFoldConfig, observations: Sequence[Observation]) -> Readout:
+def act(model: BiFoldModel, config: BiFoldConfig, observations: Sequence[Observation]):
     rgb, ctx, valid = observation_inputs(observations, model.context_frames)
     device = next(model.parameters()).device
     logits = model(rgb.to(device), [o.instruction for o in observations], ctx.to(device),
                    valid.to(device)).float().cpu()
-    return heatmap_readout(logits, observations)
+    return heatmap_actions(logits, observations), lambda: sigmoid_maps(logits[-1])
 
 
 LEARNER = Learner(name="bifold", model=build_model, loss=loss_function, act=act)

@@ -19,7 +19,7 @@ from baselines.cliport.loss import loss_function
 from baselines.cliport.model import CLIPortModel
 from baselines.common.heatmaps import argmax_pixels, pixel_softmax
 from baselines.common.learner import Learner
-from baselines.common.readout import Maps, Readout, masks_of
+from baselines.common.readout import Maps, masks_of
 from harness.types import Action, Observation
 
 
@@ -34,8 +34,7 @@ def picture_maps(pick_logits: torch.Tensor, place_logits: torch.Tensor) -> Maps:
             "place": pixel_softmax(place_logits).amax(0).numpy()}
 
 
-def act(model: CLIPortModel, config: CLIPortConfig,
-        observations: Sequence[Observation]) -> Readout:
+def act(model: CLIPortModel, config: CLIPortConfig, observations: Sequence[Observation]):
     inputs = observation_batch(observations)
     device = next(model.parameters()).device
     enc = model.encode(inputs["rgb"].to(device), inputs["height"].to(device),
@@ -49,8 +48,7 @@ def act(model: CLIPortModel, config: CLIPortConfig,
         index = int(place.argmax())  # the first maximum, row-major over (A, H, W)
         row, col = (index // w) % h, index % w
         actions.append(Action.single(tuple(map(float, pick)), (col + 0.5, row + 0.5)))
-    return Readout(actions, lambda: picture_maps(pick_logits[-1], place_logits[-1]),
-                   ((pick_logits, None), (place_logits, None)))
+    return actions, lambda: picture_maps(pick_logits[-1], place_logits[-1])
 
 
 LEARNER = Learner(name="cliport", model=build_model, loss=loss_function, act=act,

@@ -15,14 +15,14 @@ from torch import nn
 from torch.utils.data import Dataset
 
 from baselines.common.data import DemoTorchDataset
-from baselines.common.readout import Readout
+from baselines.common.readout import Maps
 from baselines.common.trainer import LossFn
-from harness.types import Observation
+from harness.types import Action, Observation
 
 C = TypeVar("C")  # the method's config dataclass (a TrainingOptions)
 
-# (model, config, observations) -> their actions, the last one's maps, the margins
-Act = Callable[[Any, Any, Sequence[Observation]], Readout]
+# (model, config, observations) -> (one action per observation, the last one's maps)
+Act = Callable[[Any, Any, Sequence[Observation]], tuple[list[Action], Callable[[], Maps]]]
 
 
 @dataclass(frozen=True)
@@ -39,9 +39,9 @@ class Learner(Generic[C]):
     reads_rgb: False for a network that reads no RGB, whose samples then carry none (and
     skip its augmentation).
     act(model, config, observations): ONE forward pass for all the observations, in eval
-    mode without gradient, then the read-out (baselines/common/readout.py `Readout`): the
-    actions, the last observation's picture maps and each action's decision margin
-    (baselines/common/policy.py says what the margins are for).
+    mode without gradient, then the read-out (baselines/common/readout.py); returns the
+    actions and a function giving the last observation's picture maps. The policy calls
+    it with one observation at a time (baselines/common/policy.py says why).
     """
 
     name: str

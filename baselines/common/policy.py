@@ -1,17 +1,18 @@
 """A learned method's policy: one network for every episode of a run, stateless, saved as a
 shared checkpoint (baselines/common/checkpoint.py) under `POLICY_DIR`.
 
-`act_batch` runs ONE forward pass for all the observations waiting (`Method.batched`:
-harness/executors/episode_servers.py collects them from every episode server). On the CPU
-that pass gives logits that differ in their last bits from acting on each observation
-alone: the matrix-multiply and convolution kernels block their sums by batch size. Results
-may not depend on `--workers` or on which observations happen to wait together, so an
-action counts only where its argmaxes stand clear of that noise: where an argmax's
-decision margin (baselines/common/readout.py `decision_margins`) is below
-`BATCH_MARGIN`, a near tie, the observation is acted on again alone. Each action is then
-the one acting alone gives (tests/baselines/common/test_act_batch.py checks it bit for bit,
-and that the batch noise stays far below the margin); `rechecked` counts the second
-passes, and benchmarks/act_throughput.py prints the throughput and the recheck rate.
+Acting is the method's `Learner.act` (baselines/common/learner.py), which takes a batch;
+`act_batch` hands it one observation at a time. On the CPU a forward pass over several
+observations gives logits that differ in their last bits from one pass per observation:
+whether a matrix multiply or a convolution gives the same bits for a row alone as in a
+batch depends on the shapes and the thread count (docs/architecture.md, "Batching across
+episodes"). The trained maps are smooth, so their best pixel often leads the next by
+less than that noise, and an argmax could flip: results would then depend on `--workers`
+and on which observations happen to wait together, which harness/executors/
+episode_servers.py forbids. So one policy serves every episode (`Method.batched`), and
+each action is the one acting alone gives, bit for bit (tests/baselines/common/
+test_act_batch.py). `forward` is the one pass over a batch; benchmarks/act_throughput.py
+measures what it would gain and how many of its actions differ from acting alone.
 """
 
 from __future__ import annotations
@@ -24,17 +25,12 @@ import torch
 
 from baselines.common.checkpoint import save_checkpoint
 from baselines.common.learner import Learner
-from baselines.common.readout import Maps, Readout
+from baselines.common.readout import Maps
 from baselines.common.text import TextEncoder
 from harness.methods.base import Policy
 from harness.types import Action, Observation
 
 POLICY_DIR = "policy"
-
-# An argmax is trusted from a batched pass when its best score leads the runner-up by this
-# fraction of the map's largest magnitude. The batch noise measured on every method's
-# maps is below 1e-6 of it (tests/baselines/common/test_act_batch.py bounds it at 1e-5).
-BATCH_MARGIN = 1e-4
 
 
 def clear_text_caches(model: torch.nn.Module) -> None:
@@ -62,7 +58,6 @@ class LearnedPolicy(Policy):
         self.data_digest = data_digest
         self.epoch = epoch
         self._last: Callable[[], Maps] | None = None
-        self.rechecked = 0  # observations acted on again alone after a batched pass
 
     @property
     def device(self) -> torch.device:
@@ -73,34 +68,26 @@ class LearnedPolicy(Policy):
         return self.act_batch([observation])[0]
 
     def act_batch(self, observations: list[Observation]) -> list[Action]:
-        """One forward pass over all the observations, then a pass alone for each whose
-        decision margin is below `BATCH_MARGIN` (module docstring: why)."""
-        readout = self.readout(observations)
-        if len(observations) < 2:
-            return readout.actions
-        actions = list(readout.actions)
-        near_ties = torch.nonzero(~(readout.margins >= BATCH_MARGIN)).flatten().tolist()
-        for i in near_ties:
-            alone = self.readout([observations[i]])
-            actions[i] = alone.actions[0]
-            self.rechecked += 1
-        if not near_ties or near_ties[-1] != len(observations) - 1:
-            self._last = readout.maps  # the picture maps of the last observation
+        """One forward pass per observation (module docstring: why not one per batch)."""
+        actions: list[Action] = []
+        for observation in observations:
+            actions += self.forward([observation])
         return actions
 
-    def readout(self, observations: list[Observation]) -> Readout:
-        """ONE forward pass over `observations` and its read-out (actions, the last one's
-        maps, margins); keeps the maps for `last_heatmaps`. A frozen text tower encodes
-        each new instruction alone first, so its cached output never depends on the batch."""
+    def forward(self, observations: list[Observation]) -> list[Action]:
+        """The actions of ONE forward pass over `observations`: bit for bit those of
+        acting on each alone only for a batch of one (module docstring). A frozen text
+        tower encodes each new instruction alone first, so its cached output never
+        depends on the batch."""
         if not observations:
-            return Readout([], dict, ())
+            return []
         for module in self.model.modules():
             if isinstance(module, TextEncoder):
                 module.remember([o.instruction for o in observations])
         with torch.no_grad():
-            readout = self.learner.act(self.model, self.typed_config, observations)
-        self._last = readout.maps
-        return readout
+            actions, last = self.learner.act(self.model, self.typed_config, observations)
+        self._last = last
+        return actions
 
     def last_heatmaps(self) -> dict[str, Any] | None:
         """The pick and place maps of the last observation acted on (harness/methods/

@@ -13,7 +13,7 @@ import torch
 
 from baselines.common.heatmaps import argmax_pixels, pixel_softmax
 from baselines.common.learner import Learner
-from baselines.common.readout import Maps, Readout
+from baselines.common.readout import Maps
 from baselines.deng.config import DengConfig
 from baselines.deng.data import DengSamples, graph_inputs
 from baselines.deng.loss import loss_function
@@ -43,8 +43,7 @@ def picture_maps(config: DengConfig, observation: Observation, points: np.ndarra
     return {"pick": pick_map, "place": place_map.numpy()}
 
 
-def act(model: DengModel, config: DengConfig,
-        observations: Sequence[Observation]) -> Readout:
+def act(model: DengModel, config: DengConfig, observations: Sequence[Observation]):
     graphs = [graph_inputs(o.depth, o.mask, o.camera, config) for o in observations]
     depth, points, valid = (torch.from_numpy(np.stack(part)) for part in zip(*graphs, strict=True))
     device = next(model.parameters()).device
@@ -60,9 +59,8 @@ def act(model: DengModel, config: DengConfig,
         actions.append(Action.single((float(uv[0]), float(uv[1])),
                                      tuple(map(float, targets[i]))))
     last = len(observations) - 1
-    return Readout(actions, lambda: picture_maps(config, observations[last], graphs[last][1],
-                                                 graphs[last][2], pick[last], place[last]),
-                   ((pick, valid), (place, None)))
+    return actions, lambda: picture_maps(config, observations[last], graphs[last][1],
+                                         graphs[last][2], pick[last], place[last])
 
 
 LEARNER = Learner(name="deng", model=build_model, loss=loss_function, act=act,

@@ -11,7 +11,7 @@ from collections.abc import Sequence
 import torch
 
 from baselines.common.learner import Learner
-from baselines.common.readout import Readout, heatmap_readout
+from baselines.common.readout import heatmap_actions, sigmoid_maps
 from baselines.foldsformer.config import FoldsformerConfig
 from baselines.foldsformer.data import FoldsformerSamples
 from baselines.foldsformer.inputs import observation_frames
@@ -26,13 +26,13 @@ def build_model(config: FoldsformerConfig, context_frames: int,
 
 
 def act(model: FoldsformerModel, config: FoldsformerConfig,
-        observations: Sequence[Observation]) -> Readout:
+        observations: Sequence[Observation]):
     frames, valid = observation_frames(observations, config.height_scale_m,
                                        config.subgoal_slots)
     device = next(model.parameters()).device
     logits = model(torch.from_numpy(frames).to(device),
                    torch.from_numpy(valid).to(device)).float().cpu()
-    return heatmap_readout(logits, observations)
+    return heatmap_actions(logits, observations), lambda: sigmoid_maps(logits[-1])
 
 
 LEARNER = Learner(name="foldsformer", model=build_model, loss=loss_function, act=act,
