@@ -52,6 +52,9 @@ class SimConfig:
     repulsion: float = 0.5
     friction: float = 2.0
     ground_friction: float = 1.0
+    # PyBullet's face contact (useFaceContact): contacts against the cloth's triangles, not
+    # only its vertices. True: as before the field existed.
+    face_contact: bool = True
     # The ground box's thickness (its top face is z = 0). A vertex pressed deeper than half
     # of it is pushed out through the bottom face and falls away: at 0.1 m a random drag
     # sent vertices to z = -0.11 (benchmarks/random_divergence.py).
@@ -156,7 +159,7 @@ class SimConfig:
 # that became glitch_max_stretch had entered without one (docs/simulator.md, "Changing
 # behaviour").
 KEY_NEUTRAL_DEFAULTS: dict[str, object] = {"glitch_max_stretch": 1.5, "glitch_throw_speed": 0.0,
-                                           "glitch_spread": False}
+                                           "glitch_spread": False, "face_contact": True}
 
 
 PRESETS: dict[str, SimConfig] = {

@@ -118,7 +118,7 @@ class PyBulletClothSim:
             springDampingStiffness=cfg.spring_damping, springDampingAllDirections=1,
             springBendingStiffness=cfg.spring_bending,
             useSelfCollision=int(cfg.self_collision), collisionMargin=cfg.collision_margin,
-            frictionCoeff=cfg.friction, useFaceContact=1, repulsionStiffness=cfg.repulsion)
+            frictionCoeff=cfg.friction, useFaceContact=int(cfg.face_contact), repulsionStiffness=cfg.repulsion)
         texture = write_texture(appearance_seed, FilePath(self._tmp.name))
         tex = self._call(p.loadTexture, str(texture))
         self._call(p.changeVisualShape, self._cloth, -1, textureUniqueId=tex,
