@@ -5,19 +5,34 @@ frame at 224 and 384 px, and fold quality (mean distance of the moved vertices t
 mirror targets) for a bimanual half fold, a triangle fold and a corner-to-centre fold.
 
     .venv/bin/python benchmarks/sim_speed.py [--presets default tiny] [--side 0.3]
+
+`--compare REV` instead times the five tasks' oracle steps under the code of git revision
+REV and under this checkout, in one invocation on one machine, the two alternating task
+by task, and prints seconds per action and their ratio (benchmarks/speed_probe.py runs in
+each; `--set FIELD=VALUE` changes this checkout's side only). `--profile` prints where one
+oracle action's seconds go, per task (benchmarks/profile_split.py).
+
+    .venv/bin/python benchmarks/sim_speed.py --compare main [--seeds 0 1] [--set ...]
+    .venv/bin/python benchmarks/sim_speed.py --profile [--tasks corner]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
 from harness.camera import Camera
-from harness.sim.config import SimConfig, get_preset
+from harness.sim.config import SimConfig, get_preset, parse_field_override
 from harness.sim.garments import make_cloth_mesh
 from harness.sim.mesh import ClothMesh
 from harness.sim.protocol import GripperMove, PickPlaceParams
@@ -106,12 +121,79 @@ def render_ms(config: SimConfig, size: int, side: float, repeats: int = 10) -> f
         return (time.perf_counter() - t0) / repeats * 1000
 
 
+TASKS = ("corner", "triangle", "half", "tshirt", "trousers")
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def probe(checkout: Path, task: str, seeds: list[int], preset: str,
+          changes: list[str]) -> dict:
+    """One task's oracle-step timings under the code in `checkout` (a fresh process)."""
+    command = [sys.executable, str(ROOT / "benchmarks" / "speed_probe.py"), "--tasks", task,
+               "--preset", preset, "--seeds", *map(str, seeds)]
+    if changes:
+        command += ["--set", *changes]
+    env = {**os.environ, "PYTHONPATH": str(checkout)}
+    done = subprocess.run(command, cwd=checkout, env=env, check=True, capture_output=True,
+                          text=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])[task]
+
+
+def compare(rev: str, tasks: list[str], seeds: list[int], preset: str,
+            changes: list[str]) -> None:
+    """The oracle steps' seconds per action at `rev` and here, alternating per task."""
+    with tempfile.TemporaryDirectory() as tmp:
+        old = Path(tmp) / "old"
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q",
+                        str(old), rev], check=True)
+        try:
+            head = subprocess.run(["git", "-C", str(old), "rev-parse", "--short", "HEAD"],
+                                  check=True, capture_output=True, text=True).stdout.strip()
+            print(f"seconds per oracle pick-and-place, preset {preset}, seeds {seeds}: "
+                  f"{rev} ({head}) against this checkout"
+                  + (f" with {' '.join(changes)}" if changes else ""))
+            print("| task | actions | old s/action | new s/action | old steps | new steps "
+                  "| ratio old/new |\n|---|---|---|---|---|---|---|")
+            ratios = []
+            for task in tasks:
+                before = probe(old, task, seeds, preset, [])
+                after = probe(ROOT, task, seeds, preset, changes)
+                a = statistics.fmean(before["seconds"])
+                b = statistics.fmean(after["seconds"])
+                ratios.append(a / b)
+                flag = "" if not (before["diverged"] or after["diverged"]) else (
+                    f" (diverged: {before['diverged']} old, {after['diverged']} new)")
+                print(f"| {task} | {len(after['seconds'])} | {a:.2f} | {b:.2f} | "
+                      f"{statistics.fmean(before['steps']):.0f} | "
+                      f"{statistics.fmean(after['steps']):.0f} | {a / b:.2f}x{flag} |")
+            print(f"smallest ratio {min(ratios):.2f}x, geometric mean "
+                  f"{statistics.geometric_mean(ratios):.2f}x")
+        finally:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force",
+                            str(old)], check=False)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--presets", nargs="+", default=["default", "tiny"])
     parser.add_argument("--side", type=float, default=0.3, help="square cloth side, metres")
     parser.add_argument("--repeats", type=int, default=3, help="runs per fold (median)")
+    parser.add_argument("--compare", metavar="REV", default=None)
+    parser.add_argument("--profile", action="store_true")
+    parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=TASKS)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0])
+    parser.add_argument("--set", nargs="*", default=[], metavar="FIELD=VALUE")
     args = parser.parse_args()
+    for change in args.set:
+        parse_field_override(change)  # a bad one stops here, in one line
+    if args.compare:
+        compare(args.compare, args.tasks, args.seeds, args.presets[0], args.set)
+        return
+    if args.profile:
+        from profile_split import action  # this script's folder is on sys.path
+
+        for task in args.tasks:
+            action(task, args.presets[0])
+        return
     for name in args.presets:
         cfg = get_preset(name)
         n = make_cloth_mesh("square", args.side, args.side, cfg.vertices_per_side).num_vertices

@@ -72,6 +72,9 @@ class SimConfig:
     # grasp height, its sphere radius), or the surface under the pick where that is higher
     grasp_radius: float = 0.03  # "arc": metres around the pick point (takes >= 3 vertices)
     gripper_speed: float = 0.3  # metres per second along the path (PickPlaceParams.speed None)
+    # "deng": the across part of the path, at the lift height, moves this many times faster
+    # than the lift and the lowering. 1.0: one speed throughout, as before the field existed.
+    carry_speed_scale: float = 1.0
     # the arc peaks at max(lift_height, ratio * pick-to-place distance): a flat arc over a
     # long fold (triangle: 0.42 m under 0.1 m of lift) drags the cloth instead of folding it
     min_arc_height_ratio: float = 0.5
@@ -159,7 +162,8 @@ class SimConfig:
 # that became glitch_max_stretch had entered without one (docs/simulator.md, "Changing
 # behaviour").
 KEY_NEUTRAL_DEFAULTS: dict[str, object] = {"glitch_max_stretch": 1.5, "glitch_throw_speed": 0.0,
-                                           "glitch_spread": False, "face_contact": True}
+                                           "glitch_spread": False, "face_contact": True,
+                                           "carry_speed_scale": 1.0}
 
 
 PRESETS: dict[str, SimConfig] = {

@@ -118,7 +118,8 @@ class PyBulletClothSim:
             springDampingStiffness=cfg.spring_damping, springDampingAllDirections=1,
             springBendingStiffness=cfg.spring_bending,
             useSelfCollision=int(cfg.self_collision), collisionMargin=cfg.collision_margin,
-            frictionCoeff=cfg.friction, useFaceContact=int(cfg.face_contact), repulsionStiffness=cfg.repulsion)
+            frictionCoeff=cfg.friction, useFaceContact=int(cfg.face_contact),
+            repulsionStiffness=cfg.repulsion)
         texture = write_texture(appearance_seed, FilePath(self._tmp.name))
         tex = self._call(p.loadTexture, str(texture))
         self._call(p.changeVisualShape, self._cloth, -1, textureUniqueId=tex,
@@ -388,8 +389,18 @@ class PyBulletClothSim:
             z = self._place_height(x, place, grasps[i], radius)
             target = np.array([place[0], place[1], z])
             paths.append(self._path(centres[i], target, params.lift_height))
-        length = max(path.length for path in paths)
-        n_steps = max(1, int(np.ceil(length / speed / cfg.timestep)))
+        carry = cfg.carry_speed_scale
+        if carry == 1.0:  # every path at `speed`, the shorter ones slower to end together
+            length = max(path.length for path in paths)
+            n_steps = max(1, int(np.ceil(length / speed / cfg.timestep)))
+        else:
+            duration = max(path.duration(speed, carry) for path in paths)
+            n_steps = max(1, int(np.ceil(duration / cfg.timestep)))
+
+        def along(path: Path, s: int) -> float:
+            """The arc-length fraction of `path` at step s of n_steps."""
+            return s / n_steps if carry == 1.0 else path.fraction_at(s / n_steps, speed,
+                                                                     carry)
         anchors = []
         slipped: int | None = None
         try:
@@ -401,10 +412,11 @@ class PyBulletClothSim:
                             for v in grasps[i]]
             for s in range(1, n_steps + 1):
                 for slot, path in enumerate(paths):
-                    turn = path.angle_at(s / n_steps) if cfg.turn_grasp else 0.0
+                    u = along(path, s)
+                    turn = path.angle_at(u) if cfg.turn_grasp else 0.0
                     quat = p.getQuaternionFromAxisAngle(path.flip_axis.tolist(), turn)
                     self._call(p.resetBasePositionAndOrientation, self._grippers[slot],
-                               path.at(s / n_steps).tolist(), quat)
+                               path.at(u).tolist(), quat)
                 # a held edge past slip_stretch slips out of the hand (released here), also
                 # when one step took it past max_edge_stretch: settling then decides
                 if self._max_stretch(self._step(check_stretch=False)) > cfg.slip_stretch:

@@ -31,10 +31,32 @@ class Path:
     cumulative: np.ndarray  # (M,)
     flip_axis: np.ndarray  # (3,) unit horizontal axis the grasped patch turns about
     angles: np.ndarray  # (M,) turn of the grasped patch at each point, 0 -> pi
+    # (M - 1,) the segments that carry the grasp across high above the cloth (the middle
+    # one of "deng"'s path), which may move faster (SimConfig.carry_speed_scale)
+    carry: np.ndarray | None = None
 
     @property
     def length(self) -> float:
         return float(self.cumulative[-1])
+
+    def _times(self, speed: float, carry_scale: float) -> np.ndarray:
+        """(M,) the time at each point, moving at `speed`, carry segments `carry_scale`x."""
+        seg = np.diff(self.cumulative)
+        carry = np.zeros(len(seg), bool) if self.carry is None else self.carry
+        return np.concatenate([[0.0], np.cumsum(seg / np.where(carry, speed * carry_scale,
+                                                                  speed))])
+
+    def duration(self, speed: float, carry_scale: float = 1.0) -> float:
+        """Seconds from start to end at `speed`, the carry segments `carry_scale` x faster."""
+        return float(self._times(speed, carry_scale)[-1])
+
+    def fraction_at(self, f: float, speed: float, carry_scale: float) -> float:
+        """The arc-length fraction reached after the time fraction `f` of the duration."""
+        if self.length <= 0.0:
+            return 1.0
+        times = self._times(speed, carry_scale)
+        return float(np.interp(float(np.clip(f, 0.0, 1.0)) * times[-1], times,
+                               self.cumulative)) / self.length
 
     def at(self, s: float) -> np.ndarray:
         if self.length <= 0.0:
@@ -83,4 +105,5 @@ def lift_move_lower_path(start: np.ndarray, end: np.ndarray, lift_height: float)
     points = np.array([start, [start[0], start[1], top], [end[0], end[1], top], end])
     seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
     return Path(points=points, cumulative=np.concatenate([[0.0], np.cumsum(seg)]),
-                flip_axis=np.array([1.0, 0.0, 0.0]), angles=np.zeros(len(points)))
+                flip_axis=np.array([1.0, 0.0, 0.0]), angles=np.zeros(len(points)),
+                carry=np.array([False, True, False]))
