@@ -30,6 +30,35 @@ def test_lift_move_lower_path_goes_up_across_and_down():
     assert path.angle_at(0.5) == 0.0
 
 
+def test_a_faster_carry_moves_only_the_across_part_faster():
+    start, end = np.array([0.0, 0.0, 0.0]), np.array([0.2, 0.0, 0.0])
+    path = lift_move_lower_path(start, end, 0.1)  # up 0.1, across 0.2, down 0.1
+    assert path.duration(0.1) == pytest.approx(4.0)
+    assert path.duration(0.1, carry_scale=2.0) == pytest.approx(1.0 + 1.0 + 1.0)
+    # a third of the time: the lift is done; two thirds: across is done
+    assert path.fraction_at(1 / 3, 0.1, 2.0) == pytest.approx(0.25)
+    assert path.fraction_at(2 / 3, 0.1, 2.0) == pytest.approx(0.75)
+    assert path.fraction_at(0.5, 0.1, 1.0) == pytest.approx(0.5)
+
+
+def test_a_faster_carry_takes_fewer_steps_and_lands_the_corner(settled):
+    mesh, x0 = settled
+    pick = keypoint(mesh, x0, "bottom_right")
+    place = pick + np.array([-0.12, 0.10, 0.0])
+    corner = mesh.keypoints[mesh.keypoint_names.index("bottom_right")]
+    steps, landed = {}, {}
+    for scale in (1.0, 3.0):
+        with PyBulletClothSim(tiny().replace(carry_speed_scale=scale)) as sim:
+            sim.load_cloth(mesh.with_vertices(x0))
+            report = sim.pick_and_place([GripperMove(tuple(pick), tuple(place))],
+                                        PickPlaceParams())
+            steps[scale] = report.move_steps
+            landed[scale] = np.linalg.norm(sim.positions()[corner, :2] - place[:2])
+    # 0.1 up, 0.156 across, 0.1 down: the across part at 3x takes a third of its steps
+    assert steps[3.0] < 0.8 * steps[1.0]
+    assert landed[3.0] < 0.015
+
+
 @pytest.mark.parametrize("style", PICK_PLACE_STYLES)
 def test_each_style_lands_the_corner_and_leaves_far_cloth(settled, style):
     mesh, x0 = settled
