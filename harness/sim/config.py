@@ -21,7 +21,7 @@ PICK_PLACE_STYLES = ("arc", "deng")
 #: cache (initial states, oracle references, demonstrations) and every run.json made
 #: before is keyed apart. tests/golden/ pins the bytes of the current revision
 #: (docs/simulator.md, "Changing behaviour").
-SIM_BEHAVIOUR_REVISION = 1
+SIM_BEHAVIOUR_REVISION = 2
 #: The revision whose keys carry no revision entry: the simulator that the presets' keys of
 #: December 17, 2026 were made with (default 8e885a4f, tiny d140a992), which has computed
 #: the same bytes since, so the caches made under those keys stay valid.

@@ -32,14 +32,21 @@ def projection_matrix(camera: Camera) -> list[float]:
 
     Built from K directly (not from FOV) so a non-square image keeps square pixels and the
     principal point stays at the image centre, exactly as `Camera` assumes.
+
+    TinyRenderer (bullet3 examples/TinyRenderer/our_gl.cpp, `triangle`) samples pixel i at
+    window coordinate i, not at OpenGL's pixel centre i + 0.5, and PyBullet flips its rows
+    into the image. Left alone, that draws everything +0.5 px in u and -0.5 px in v from
+    `Camera.world_to_pixel` (whose pixel centres are at +0.5), so the principal point given
+    to the renderer moves half a pixel the other way (tests/sim/test_pixel_centres.py).
     """
     k = camera.intrinsics
     w, h, n, f = camera.width, camera.height, camera.near, camera.far
+    cx, cy = k[0, 2] - 0.5, k[1, 2] + 0.5  # TinyRenderer's sample points, see above
     m = np.zeros((4, 4))
     m[0, 0] = 2.0 * k[0, 0] / w
     m[1, 1] = 2.0 * k[1, 1] / h
-    m[0, 2] = 1.0 - 2.0 * k[0, 2] / w
-    m[1, 2] = 2.0 * k[1, 2] / h - 1.0
+    m[0, 2] = 1.0 - 2.0 * cx / w
+    m[1, 2] = 2.0 * cy / h - 1.0
     m[2, 2] = -(f + n) / (f - n)
     m[2, 3] = -2.0 * f * n / (f - n)
     m[3, 2] = -1.0
