@@ -47,3 +47,19 @@ def cached_pickle(tmp_path):
     with open(path, "wb") as handle:
         pickle.dump(([c for c, _ in starts], [s for _, s in starts]), handle, protocol=4)
     return path
+
+
+def task_start(task: str) -> tuple[dict, dict]:
+    """The task's seed-0 cloth as SoftGym caches it: its size on their particle grid, its
+    rotation about the vertical (square and rectangular tasks)."""
+    from tasks import get_task
+
+    cloth = get_task(task).plan("train", 0).cloth
+    return flat_start(round(cloth.width_m / SPACING), round(cloth.height_m / SPACING),
+                      float(cloth.rotation_deg))
+
+
+@pytest.fixture
+def make_task_start():
+    """`task_start`, for tests that reset a ClothEnv on a task's flat cloth."""
+    return task_start

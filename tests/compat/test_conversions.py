@@ -37,7 +37,8 @@ def test_particle_layout_is_pyflex_s() -> None:
     x = np.array([[0.1, -0.2, 0.003], [0.0, 0.1, 0.2]])
     flat = cv.world_to_particles(x, 2.5)
     assert flat.dtype == np.float32 and flat.shape == (8,)
-    assert np.allclose(flat.reshape(-1, 4)[0], [0.1, 0.003, 0.2, 2.5])
+    # heights reported where FleX rests a cloth (conversions.py, "Heights")
+    assert np.allclose(flat.reshape(-1, 4)[0], [0.1, 0.003 + cv.FLEX_HEIGHT_LIFT, 0.2, 2.5])
     assert np.allclose(cv.particles_to_world(flat), x, atol=1e-7)
     with pytest.raises(ValueError, match="N x 4"):
         cv.particles_to_world(np.zeros(7))

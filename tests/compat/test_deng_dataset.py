@@ -12,7 +12,7 @@ import pytest
 
 from harness.camera import Camera
 from harness.cli import main
-from harness.compat.softgym.conversions import depth_to_uint8
+from harness.compat.softgym.conversions import depth_to_uint8, flex_depth
 from harness.compat.softgym.deng_dataset import export_deng, import_deng, write_deng_pickle
 from harness.data import DatasetWriter, DemoDataset, DemoEpisode, DemoStep
 from harness.util.safe_pickle import load as safe_load
@@ -61,8 +61,11 @@ def assert_same_pickles(a: dict, b: dict) -> None:
             assert np.array_equal(np.asarray(x), np.asarray(y)), key
 
 
+@pytest.mark.parametrize("task", ["softgym", "half"])
 @pytest.mark.parametrize("with_done", [False, True])
-def test_round_trip_through_all_pkl(tmp_path, with_done) -> None:
+def test_round_trip_through_all_pkl(tmp_path, with_done, task) -> None:
+    """Export, import (under the default task name or `--task half`, which has a plan of
+    its own) and export again: the same file, multi pairs and done samples included."""
     ours = synthetic_dataset(tmp_path / "ours")
     exported = export_deng(ours, with_done=with_done)
     training = [s for _, _, s in ours.steps()]
@@ -72,14 +75,17 @@ def test_round_trip_through_all_pkl(tmp_path, with_done) -> None:
     path = write_deng_pickle(exported, tmp_path / "All_2.pkl")
     assert_same_pickles(safe_load(path), exported)  # the restricted unpickler reads ours
     assert b"numpy._core" not in path.read_bytes()  # loadable by NumPy 1 (Python 3.6)
-    back = DemoDataset(import_deng(path, tmp_path / "back", camera=Camera(width=W, height=H)))
+    back = DemoDataset(import_deng(path, tmp_path / "back", camera=Camera(width=W, height=H),
+                                   task=task))
     # the fields the format holds are identical: frames (depth at its 1/255 m), pixels,
     # instructions; and exporting again gives the same file
     got = [s for _, _, s in back.steps()]
     assert len(got) == n
     for a, b in zip(training, got, strict=True):
         assert np.array_equal(a.rgb, b.rgb) and a.instruction == b.instruction
-        assert np.array_equal(depth_to_uint8(a.depth), depth_to_uint8(b.depth))
+        # out in FleX's units (the cloth at their resting height), back in as written
+        assert np.array_equal(depth_to_uint8(flex_depth(a.depth, a.mask, 1.0)),
+                              depth_to_uint8(b.depth))
         assert np.array_equal(a.pick_px, b.pick_px) and np.array_equal(a.place_px, b.place_px)
         assert np.array_equal(b.mask, a.depth < 1.0)
     assert_same_pickles(export_deng(back, with_done=with_done), exported)

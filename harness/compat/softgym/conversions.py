@@ -20,6 +20,13 @@ SoftGym"); every other module of `harness.compat.softgym` converts through these
   `softgym_depth_at` reproduces theirs, `harness_depth_at` is ours.
 * Depth files. Deng's datasets store depth as uint8 `depth * 255` (truncated): metres along
   the optical axis in steps of 1/255 m, the ground at 255 from a 1 m camera.
+* Heights. FleX rests a cloth's particles one particle radius above the ground (about
+  5 mm); ours rest at the collision margin (about 1.7 mm). A 1 m camera then sees our flat
+  cloth at depth 0.9983 and the ground at 0.999998, which `depth * 255` maps to the same
+  254, and Deng's agent mask `depth <= 0.996` (Policy/agent.py) finds no cloth. So what
+  this layer reports (particle heights, depth, exported uint8 depth) is lifted by
+  `FLEX_HEIGHT_LIFT` and its ground depth is exactly the camera height (`flex_depth`);
+  positions coming in are lowered by as much. The harness's own observations are not.
 """
 
 from __future__ import annotations
@@ -30,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from harness.camera import Camera
+from harness.sim.config import SimConfig
 from tasks.protocol_data import REFERENCE_SPEED
 
 #: SoftGym's cloth particle radius, which is also its particle spacing (metres).
@@ -40,6 +48,14 @@ RENDER_SIZE = 720
 CAMERA_NAME = "default_camera"
 #: A straight-down camera's Euler angles in SoftGym (x, y, z), radians.
 DOWN_ANGLE = (0.0, -np.pi / 2.0, 0.0)
+
+#: Where FleX rests a cloth's particles: one particle radius above the ground.
+FLEX_REST_HEIGHT = PARTICLE_RADIUS
+#: Where the harness rests them: the collision margin (2 mm in every preset, config.py).
+HARNESS_REST_HEIGHT = SimConfig.collision_margin
+#: Added to every height this layer reports, so a resting cloth sits where FleX's does.
+FLEX_HEIGHT_LIFT = FLEX_REST_HEIGHT - HARNESS_REST_HEIGHT
+_LIFT = np.array([0.0, 0.0, FLEX_HEIGHT_LIFT])
 
 # FleX (x, y, z) -> harness (x, -z, y) as a matrix acting on column vectors
 _FLEX_TO_WORLD = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
@@ -55,20 +71,32 @@ def world_to_flex(points: np.ndarray) -> np.ndarray:
     return np.asarray(points, dtype=np.float64)[..., :3] @ _FLEX_TO_WORLD
 
 
+def sim_to_flex(positions: np.ndarray) -> np.ndarray:
+    """(..., 3) simulated harness positions -> the FleX positions this layer reports
+    (frame converted, heights lifted by FLEX_HEIGHT_LIFT)."""
+    return world_to_flex(np.asarray(positions, dtype=np.float64)[..., :3] + _LIFT)
+
+
+def flex_to_sim(points: np.ndarray) -> np.ndarray:
+    """(..., 3) reported FleX positions -> simulated harness positions (`sim_to_flex`'s
+    inverse)."""
+    return flex_to_world(points) - _LIFT
+
+
 def particles_to_world(particle_pos: np.ndarray) -> np.ndarray:
-    """pyflex's particle array (flat N*4 or (N, 4)) -> (N, 3) harness positions."""
+    """pyflex's particle array (flat N*4 or (N, 4)) -> (N, 3) simulated harness positions."""
     flat = np.asarray(particle_pos, dtype=np.float64).ravel()
     if flat.size % 4:
         raise ValueError(f"particle_pos has {flat.size} values; pyflex lays particles out "
                          "as N x 4 (x, y, z, inverse mass)")
-    return flex_to_world(flat.reshape(-1, 4)[:, :3])
+    return flex_to_sim(flat.reshape(-1, 4)[:, :3])
 
 
 def world_to_particles(positions: np.ndarray, inverse_mass: float | np.ndarray) -> np.ndarray:
-    """(N, 3) harness positions -> pyflex's flat float32 array of N x 4 values."""
+    """(N, 3) simulated harness positions -> pyflex's flat float32 array of N x 4 values."""
     x = np.asarray(positions, dtype=np.float64)
     out = np.empty((len(x), 4), dtype=np.float32)
-    out[:, :3] = world_to_flex(x)
+    out[:, :3] = sim_to_flex(x)
     out[:, 3] = inverse_mass
     return out.ravel()
 
@@ -151,6 +179,16 @@ def softgym_world_from_pixel(pixel: np.ndarray, depth: np.ndarray, camera: Camer
 
 
 # ------------------------------------------------------------------------------ depth
+def flex_depth(depth: np.ndarray, mask: np.ndarray, eye_height: float) -> np.ndarray:
+    """Our metric depth as this layer reports it: the cloth (`mask`) FLEX_HEIGHT_LIFT
+    nearer, everything else at exactly `eye_height` (the ground seen straight down), so
+    that `depth <= 0.996` and `depth * 255` separate a flat cloth as on FleX."""
+    d = np.asarray(depth, dtype=np.float32)
+    lifted = np.maximum(d - np.float32(FLEX_HEIGHT_LIFT), np.float32(0.0))
+    return np.where(np.asarray(mask, dtype=bool), lifted, np.float32(eye_height)
+                    ).astype(np.float32)
+
+
 def depth_to_uint8(depth: np.ndarray) -> np.ndarray:
     """Metric depth -> Deng's uint8 file depth (`(depth * 255).astype(uint8)`, clipped to
     0..255 first where theirs would wrap around)."""

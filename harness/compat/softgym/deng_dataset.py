@@ -17,6 +17,11 @@ positions, masks, world points or task names: the import derives the mask from t
 as their loader does, the world points through the camera and depth as the harness does
 (harness/protocol/actions.py), and stores no vertices.
 
+Depth goes out in FleX's units (conversions.flex_depth): the cloth at FleX's resting
+height, the ground at the camera height, so that their `depth * 255` and their agent's
+`depth <= 0.996` see a flat cloth. An imported episode's depth is already theirs and goes
+back out unchanged, so a re-export is the file imported.
+
 The pickle is read with harness/util/safe_pickle.py, which admits only NumPy arrays, dtypes and
 built-in containers: a crafted file is refused before any of its code runs.
 
@@ -38,6 +43,7 @@ from harness.camera import Camera
 from harness.compat.softgym.conversions import (
     depth_from_uint8,
     depth_to_uint8,
+    flex_depth,
     mask_from_uint8_depth,
 )
 from harness.data import DatasetWriter, DemoDataset, DemoEpisode, DemoStep, software_versions
@@ -48,13 +54,18 @@ from harness.util.safe_pickle import load as safe_load
 KEYS = ("depth", "pick", "place", "instruction", "success")
 DONE = np.array([0, 0])
 IMPORTED_TASK = "softgym"  # the task name of imported episodes unless one is given
+IMPORTED_SOURCE = "deng-all-pkl"  # the `cloth["source"]` of imported episodes
 PICKLE_PROTOCOL = 4
 
 
 # ----------------------------------------------------------------------------- export
 def _primitives(episode: DemoEpisode) -> list[str]:
-    """Each step's primitive from the task plan; "single" where the plan is unknown or no
-    longer matches the recorded instructions."""
+    """Each step's primitive: as recorded on import (whatever `--task` named the episode),
+    else from the task plan; "single" where the plan is unknown or no longer matches the
+    recorded instructions."""
+    recorded = episode.cloth.get("primitives")
+    if recorded is not None and len(recorded) == len(episode.steps):
+        return [str(p) for p in recorded]
     try:
         from tasks import get_task
 
@@ -64,15 +75,24 @@ def _primitives(episode: DemoEpisode) -> list[str]:
     if [s.instruction for s in steps] == episode.instructions:
         return [s.primitive for s in steps]
     n = len(episode.steps)
-    if episode.task == IMPORTED_TASK and n == 2:
-        return ["multi", "multi"]  # an imported multi pair (see import_deng)
+    if episode.cloth.get("source") == IMPORTED_SOURCE and n == 2:
+        return ["multi", "multi"]  # imported before "primitives" was recorded
     return ["single"] * n
 
 
+def _imported_primitives(n: int) -> list[str]:
+    """create_dataset.py closes a multi pair, or one single step, with a done sample."""
+    return ["multi", "multi"] if n == 2 else ["single"] * n
+
+
 def _frames(episode: DemoEpisode) -> list[tuple[np.ndarray, np.ndarray]]:
-    """(rgb, depth) before each step, then after the last one."""
-    frames = [(s.rgb, s.depth) for s in episode.steps]
-    return [*frames, (episode.final_rgb, episode.final_depth)]
+    """(rgb, depth in FleX's units) before each step, then after the last one."""
+    frames = [(s.rgb, s.depth, s.mask) for s in episode.steps]
+    frames.append((episode.final_rgb, episode.final_depth, episode.final_mask))
+    if episode.cloth.get("source") == IMPORTED_SOURCE:
+        return [(rgb, depth) for rgb, depth, _ in frames]
+    eye = float(episode.camera.get("eye_height", Camera().eye_height))
+    return [(rgb, flex_depth(depth, mask, eye)) for rgb, depth, mask in frames]
 
 
 def _groups(episode: DemoEpisode) -> Iterator[list[int]]:
@@ -232,7 +252,7 @@ def import_deng(path: str | Path, out: str | Path, camera: Camera | None = None,
                else np.repeat(d8[..., None], 3, axis=2))
         return rgb, depth, mask_from_uint8_depth(d8)
 
-    parameters = {"source": "deng-all-pkl", "file": Path(path).name, "task": task,
+    parameters = {"source": IMPORTED_SOURCE, "file": Path(path).name, "task": task,
                   "samples": len(data["instruction"]), "camera": camera.to_dict()}
     with DatasetWriter(out, parameters, software_versions(), overwrite=overwrite) as writer:
         for seed, (indices, done) in enumerate(_sample_groups(list(data["success"]))):
@@ -250,7 +270,8 @@ def import_deng(path: str | Path, out: str | Path, camera: Camera | None = None,
             final = frame(done if done is not None else indices[-1])
             writer.add_episode(DemoEpisode(
                 task=task, subtask="", split="train", seed=seed,
-                cloth={"source": "deng-all-pkl", "final_frame_known": done is not None},
+                cloth={"source": IMPORTED_SOURCE, "final_frame_known": done is not None,
+                       "primitives": _imported_primitives(len(steps))},
                 camera=camera.to_dict(), steps=tuple(steps), final_rgb=final[0],
                 final_depth=final[1], final_mask=final[2]))
     return Path(out)

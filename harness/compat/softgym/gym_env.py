@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from harness.compat.softgym.cached_states import SoftGymStart, load_cached_states
-from harness.compat.softgym.conversions import softgym_camera_params, world_to_flex
+from harness.compat.softgym.conversions import softgym_camera_params
 from harness.compat.softgym.picker import Box, PickerPickPlace
 from harness.compat.softgym.scene import Scene
 
@@ -138,7 +138,7 @@ class ClothFoldEnv:
 
     # ---------------------------------------------------------------- internals
     def _positions(self) -> np.ndarray:
-        return world_to_flex(self.scene.sim.positions())
+        return self.scene.flex_positions()
 
     def _performance(self) -> tuple[float, float, float]:
         x = self._positions()

@@ -5,7 +5,8 @@ env and the `pyflex` shim of this package all act on a `Scene`, and the shim on 
 made active last (`activate`), as pyflex acts on the scene set last.
 
 Positions go in and out in FleX's y-up frame through `conversions`; the simulation is the
-harness's own (`PyBulletClothSim`), so what it computes is PyBullet's, not FleX's.
+harness's own (`PyBulletClothSim`), so what it computes is PyBullet's, not FleX's. Heights
+and depth go out where FleX's resting cloth would be (conversions.py, "Heights").
 """
 
 from __future__ import annotations
@@ -19,8 +20,10 @@ from harness.compat.softgym.cached_states import SoftGymStart, start_positions
 from harness.compat.softgym.conversions import (
     PARTICLE_RADIUS,
     camera_from_params,
-    flex_to_world,
+    flex_depth,
+    flex_to_sim,
     particles_to_world,
+    sim_to_flex,
     softgym_camera_params,
     world_to_flex,
     world_to_particles,
@@ -110,6 +113,10 @@ class Scene:
     def inverse_mass(self) -> float:
         return self.mesh.num_vertices / self.sim_config.cloth_mass
 
+    def flex_positions(self) -> np.ndarray:
+        """(N, 3) float64 particle positions in FleX's frame, at FleX's heights."""
+        return sim_to_flex(self.sim.positions())
+
     def particle_pos(self) -> np.ndarray:
         """pyflex.get_positions(): flat float32, N x (x, y, z, inverse mass), FleX frame."""
         return world_to_particles(self.sim.positions(), self.inverse_mass)
@@ -138,16 +145,20 @@ class Scene:
             steps * self.sim_config.timestep, 1e-9)
 
     def render(self, size: int | None = None, height: int | None = None) -> RenderedFrame:
+        """The frame at `size` (square, or `size` x `height`) with FleX's depth: the cloth
+        at FleX's height, the ground at exactly the camera height (`flex_depth`)."""
         w = self.image_size if size is None else int(size)
         h = w if height is None else int(height)
-        return self.sim.render(Camera(width=w, height=h, fov_deg=self.camera.fov_deg,
-                                      eye_height=self.camera.eye_height))
+        frame = self.sim.render(Camera(width=w, height=h, fov_deg=self.camera.fov_deg,
+                                       eye_height=self.camera.eye_height))
+        return RenderedFrame(rgb=frame.rgb, mask=frame.mask,
+                             depth=flex_depth(frame.depth, frame.mask, self.camera.eye_height))
 
     def pick_and_place(self, moves_flex: list[tuple[np.ndarray, np.ndarray]],
                        params: PickPlaceParams) -> PickPlaceReport:
         """Our primitive with pick/place points given in FleX coordinates."""
-        moves = [GripperMove(pick=tuple(map(float, flex_to_world(a))),
-                             place=tuple(map(float, flex_to_world(b))))
+        moves = [GripperMove(pick=tuple(map(float, flex_to_sim(a))),
+                             place=tuple(map(float, flex_to_sim(b))))
                  for a, b in moves_flex]
         report = self.sim.pick_and_place(moves, params)
         self._velocity = np.zeros((self.mesh.num_vertices, 3))
