@@ -31,6 +31,7 @@ SoftGym"); every other module of `harness.compat.softgym` converts through these
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 from typing import Any
 
@@ -140,6 +141,22 @@ def camera_from_params(camera_params: Mapping[str, Any], image_size: int,
                          f"{list(DOWN_ANGLE)} (looking straight down)")
     return Camera(width=image_size, height=image_size, fov_deg=fov_deg,
                   eye_height=float(pos[1]))
+
+
+def scene_camera(camera_params: Mapping[str, Any], image_size: int) -> Camera:
+    """The camera a scene renders with for the `camera_params` of a cached state: theirs
+    where it looks straight down from above the origin, else the harness's straight-down
+    camera, with a warning. A camera does not change a cloth's state, so SoftGym's own
+    ClothFold states (their camera at (0, 0.82, 0.82), 45 degrees down; softgym/envs/
+    cloth_env.py, `get_default_config`) load as the cloths they hold."""
+    try:
+        return camera_from_params(camera_params, image_size)
+    except ValueError as error:
+        camera = Camera(width=image_size, height=image_size)
+        warnings.warn(f"{error}; rendering straight down from {camera.eye_height} m above the "
+                      "origin instead (the cloth's state does not depend on the camera)",
+                      stacklevel=3)
+        return camera
 
 
 # ----------------------------------------------------------------------------- pixels

@@ -1,8 +1,9 @@
 """SoftGym's `PickerPickPlace` action space on the harness's pick-and-place primitive.
 
 An action is, per picker, `[x, y, z, pick]`: an absolute target in FleX's frame, and
-whether the picker holds (pick > 0.5). As in SoftGym, a picker first picks or drops, then
-moves to its target (clipped into the picker bounds, less the picker radius).
+whether the picker holds (pick > 0.5); with `relative` (SoftGym's action_mode "picker"),
+`[dx, dy, dz, pick]`, a move from where the picker is. As in SoftGym, a picker first
+picks or drops, then moves to its target (clipped into the picker bounds, less the picker radius).
 
 The harness simulates a pick-and-place as one primitive (harness/sim/protocol.py), not
 picker motion sub-step by sub-step, so a hold is replayed when it ends: the picker's
@@ -22,22 +23,35 @@ from harness.compat.softgym.conversions import PARTICLE_RADIUS
 from harness.compat.softgym.scene import Scene
 from harness.sim.protocol import PickPlaceParams
 
+#: The largest move per coordinate of a relative ("picker") action (SoftGym's Picker).
+RELATIVE_MOVE = 0.01
 MIN_LIFT = 0.01  # metres: a drag along the ground still lifts the held particle a little
 
 
 @dataclass(frozen=True)
 class Box:
-    """A gym-style box space (what `action_space` is in SoftGym), without gym."""
+    """A gym-style box space (what `action_space` and `observation_space` are in SoftGym),
+    without gym. `sample()` draws from the space's own generator, as gym's does."""
 
     low: np.ndarray
     high: np.ndarray
+    _rng: np.random.Generator = field(default_factory=np.random.default_rng, compare=False,
+                                      repr=False)
 
     @property
     def shape(self) -> tuple[int, ...]:
         return tuple(self.low.shape)
 
-    def sample(self, rng: np.random.Generator) -> np.ndarray:
-        return rng.uniform(self.low, self.high).astype(np.float32)
+    def seed(self, seed: int | None = None) -> list[int | None]:
+        """Reseed `sample()`'s generator (gym's `Space.seed`)."""
+        object.__setattr__(self, "_rng", np.random.default_rng(seed))
+        return [seed]
+
+    def sample(self, rng: np.random.Generator | None = None) -> np.ndarray:
+        """A uniform draw, from `rng` if given, else from the space's own generator."""
+        if not (np.isfinite(self.low).all() and np.isfinite(self.high).all()):
+            raise ValueError("sample() needs a bounded box; this one has infinite bounds")
+        return (rng or self._rng).uniform(self.low, self.high).astype(np.float32)
 
     def contains(self, x: np.ndarray) -> bool:
         x = np.asarray(x)
@@ -60,6 +74,8 @@ class PickerPickPlace:
     particle_radius: float = PARTICLE_RADIUS
     picker_low: tuple[float, float, float] = (-0.5, 0.0, -0.5)
     picker_high: tuple[float, float, float] = (0.5, 0.3, 0.5)
+    # SoftGym's action_mode "picker" (their Picker): [dx, dy, dz, pick] moves per picker
+    relative: bool = False
     positions: np.ndarray = field(init=False)
     _holds: list[_Hold | None] = field(init=False)
 
@@ -73,6 +89,10 @@ class PickerPickPlace:
 
     @property
     def action_space(self) -> Box:
+        if self.relative:  # Picker's: moves of at most 1 cm, pick in [0, 1]
+            low = np.tile([-RELATIVE_MOVE] * 3 + [0.0], self.num_picker).astype(np.float32)
+            high = np.tile([RELATIVE_MOVE] * 3 + [1.0], self.num_picker).astype(np.float32)
+            return Box(low, high)
         low = np.tile(np.append(self.low, 0.0), self.num_picker).astype(np.float32)
         high = np.tile(np.append(self.high, 1.0), self.num_picker).astype(np.float32)
         return Box(low, high)
@@ -113,7 +133,8 @@ class PickerPickPlace:
         if drops:
             self._run(drops, scene, speed)
             ran = 1
-        self.positions = np.stack([self.clip(t) for t in a[:, :3]])
+        targets = a[:, :3] + self.positions if self.relative else a[:, :3]
+        self.positions = np.stack([self.clip(t) for t in targets])
         for i, hold in enumerate(self._holds):
             if hold is not None:
                 hold.peak = max(hold.peak, float(self.positions[i, 1]))

@@ -19,10 +19,10 @@ from harness.camera import Camera
 from harness.compat.softgym.cached_states import SoftGymStart, start_positions
 from harness.compat.softgym.conversions import (
     PARTICLE_RADIUS,
-    camera_from_params,
     flex_depth,
     flex_to_sim,
     particles_to_world,
+    scene_camera,
     sim_to_flex,
     softgym_camera_params,
     world_to_flex,
@@ -71,7 +71,7 @@ class Scene:
         positions (resampled, cached_states.py) and settle it; make this scene active."""
         camera_params = start.state.get("camera_params") or start.config.get("camera_params")
         if camera_params is not None:
-            self.camera = camera_from_params(camera_params, self.image_size)
+            self.camera = scene_camera(camera_params, self.image_size)
         mesh, positions = start_positions(start, self.sim_config)
         self.close()
         self._sim = PyBulletClothSim(self.sim_config)
