@@ -58,18 +58,18 @@ HARNESS_REST_HEIGHT = SimConfig.collision_margin
 FLEX_HEIGHT_LIFT = FLEX_REST_HEIGHT - HARNESS_REST_HEIGHT
 _LIFT = np.array([0.0, 0.0, FLEX_HEIGHT_LIFT])
 
-# FleX (x, y, z) -> harness (x, -z, y) as a matrix acting on column vectors
-_FLEX_TO_WORLD = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+#: FleX (x, y, z) -> harness (x, -z, y), as a matrix acting on column vectors
+FLEX_TO_WORLD = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 
 
 def flex_to_world(points: np.ndarray) -> np.ndarray:
     """(..., 3) FleX y-up points -> harness z-up points (float64)."""
-    return np.asarray(points, dtype=np.float64)[..., :3] @ _FLEX_TO_WORLD.T
+    return np.asarray(points, dtype=np.float64)[..., :3] @ FLEX_TO_WORLD.T
 
 
 def world_to_flex(points: np.ndarray) -> np.ndarray:
     """(..., 3) harness z-up points -> FleX y-up points (float64)."""
-    return np.asarray(points, dtype=np.float64)[..., :3] @ _FLEX_TO_WORLD
+    return np.asarray(points, dtype=np.float64)[..., :3] @ FLEX_TO_WORLD
 
 
 def sim_to_flex(positions: np.ndarray) -> np.ndarray:

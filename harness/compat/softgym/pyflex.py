@@ -11,11 +11,17 @@ from __future__ import annotations
 import numpy as np
 
 from harness.compat.softgym.conversions import RENDER_SIZE
-from harness.compat.softgym.scene import active_scene
+from harness.compat.softgym.scene import active_scene, set_default_preset
+
+#: Depth of the pixels where `render_cloth` sees no cloth (metres, beyond any scene).
+EMPTY_DEPTH = 10.0
 
 
-def init(*args: object, **kwargs: object) -> None:
-    """No-op: the harness simulator needs no window or GPU context."""
+def init(*args: object, sim_preset: str | None = None, **kwargs: object) -> None:
+    """No window or GPU context to make; `sim_preset` (not pyflex's) names the harness
+    preset of the scenes that flex_utils.set_square_scene makes."""
+    if sim_preset is not None:
+        set_default_preset(sim_preset)
 
 
 def get_positions() -> np.ndarray:
@@ -49,6 +55,17 @@ def render() -> tuple[np.ndarray, np.ndarray]:
     rgba = np.concatenate([frame.rgb, np.full((*frame.depth.shape, 1), 255, np.uint8)],
                           axis=2)
     return rgba[::-1].ravel(), frame.depth[::-1].astype(np.float32).ravel()
+
+
+def render_cloth() -> tuple[np.ndarray, np.ndarray]:
+    """`render()` of the cloth alone: elsewhere RGBA 0 and depth EMPTY_DEPTH, which their
+    scripts clear with `depth[depth > 5] = 0` (SoftGym's examples)."""
+    frame = active_scene().render(RENDER_SIZE)
+    rgba = np.concatenate([frame.rgb, np.full((*frame.depth.shape, 1), 255, np.uint8)],
+                          axis=2)
+    rgba[~frame.mask] = 0
+    depth = np.where(frame.mask, frame.depth, np.float32(EMPTY_DEPTH)).astype(np.float32)
+    return rgba[::-1].ravel(), depth[::-1].ravel()
 
 
 def _unsupported(name: str):

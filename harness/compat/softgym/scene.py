@@ -43,6 +43,18 @@ from harness.sim.pybullet_backend import PyBulletClothSim
 FLEX_STEP_SECONDS = 0.01
 
 _ACTIVE: list[Scene] = []
+#: The sim preset of scenes made without an env (flex_utils.set_square_scene); pyflex.init
+#: sets it.
+_STANDALONE_PRESET = ["default"]
+
+
+def default_preset() -> str:
+    return _STANDALONE_PRESET[0]
+
+
+def set_default_preset(name: str) -> None:
+    get_preset(name)  # a one-line ValueError naming the presets for an unknown name
+    _STANDALONE_PRESET[0] = name
 
 
 def active_scene() -> Scene:
