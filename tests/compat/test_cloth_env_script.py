@@ -7,7 +7,7 @@ Before (SoftGym):
     from softgym.envs.flex_utils import move_to_pos, rotate_particles
     from utils.visual import get_pixel_coord_from_world
 After: the four lines below. (Their imageio.imwrite is PIL here only because imageio is
-not a dependency of the harness.)
+not a dependency of the harness itself; the softgym extra installs it.)
 """
 
 from __future__ import annotations
