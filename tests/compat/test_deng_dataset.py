@@ -102,6 +102,12 @@ def test_cli_export_and_import(tmp_path, capsys) -> None:
     assert main(["import-softgym", "--pkl", str(pkl), "--out", str(tmp_path / "back"),
                  "--task", "half"]) == 0
     assert DemoDataset(tmp_path / "back").episode(0).task == "half"
+    # the README's own flags, back out: the same samples, no done sample inside a multi pair
+    again = tmp_path / "again.pkl"
+    assert main(["export-softgym", "--dataset", str(tmp_path / "back"), "--out", str(again),
+                 "--with-done", "--no-rgb"]) == 0
+    with open(again, "rb") as handle:
+        assert_same_pickles(pickle.load(handle), data)
     bad = tmp_path / "bad.pkl"
     bad.write_bytes(pickle.dumps({"depth": []}))
     assert main(["import-softgym", "--pkl", str(bad), "--out", str(tmp_path / "x")]) == 2
