@@ -139,6 +139,7 @@ def _pip_show(names: list[str]) -> dict[str, str]:
     return reported
 
 
+@pytest.mark.slow
 def test_dependency_licences_match_pip_show() -> None:
     table = _licence_table()
     runtime = {re.split(r"[<>=!~ \[]", d)[0].lower() for d in metadata.requires("fold-harness")

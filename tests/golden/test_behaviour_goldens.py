@@ -167,6 +167,7 @@ def test_oracle_episode_is_the_pinned_one(task):
            goldens["oracle"][task], goldens)
 
 
+@pytest.mark.slow
 def test_dataset_is_the_same_in_two_fresh_processes_and_pinned(tmp_path):
     """Two `harness demos` processes, each with its own empty cache (initial states
     settled anew), write the same files byte for byte; the content is the pinned one."""

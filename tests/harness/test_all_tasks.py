@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from harness.cli import main
 from harness.data import DemoDataset
 from tasks import list_tasks
 
 
+@pytest.mark.slow
 def test_run_all_builds_every_tasks_demos_and_prints_one_row_per_task(tmp_path, shared_cache,
                                                                       capsys):
     out = tmp_path / "all"

@@ -49,6 +49,7 @@ def _eval_cmd(out: Path, cache: Path) -> list[str]:
             "--no-progress"]
 
 
+@pytest.mark.slow
 def test_killed_run_resumes_without_redoing_episodes(tmp_path, shared_cache):
     out = tmp_path / "killed"
     proc = subprocess.Popen([sys.executable, "-m", "harness.cli", *_eval_cmd(out, shared_cache)],
@@ -81,6 +82,7 @@ def test_killed_run_resumes_without_redoing_episodes(tmp_path, shared_cache):
     assert timings["act_calls"] == 0  # the privileged oracle acts inside its servers
 
 
+@pytest.mark.slow
 def test_plugin_package_is_listed_and_evaluated(tmp_path, shared_cache, plugin_env):
     env = plugin_env
     listed = _harness("list", env=env)

@@ -23,6 +23,7 @@ def _files(root):
             for p in sorted(root.rglob("*")) if p.is_file()}
 
 
+@pytest.mark.slow
 def test_demo_dataset_is_deterministic_and_readable(tmp_path, shared_cache):
     config = dict(task="tshirt", episodes=2, seed=0, sim_preset="tiny", cache_dir=shared_cache,
                   progress=False, workers=2)
@@ -78,6 +79,7 @@ def test_cached_dataset_with_other_parameters_is_refused(tmp_path, shared_cache)
                                   cache_dir=shared_cache, out=out, progress=False))
 
 
+@pytest.mark.slow
 def test_killed_demos_leave_no_partial_directory_behind(tmp_path, shared_cache):
     """The partial directory of a killed `harness demos` is removed by the next writer."""
     out = tmp_path / "demos"

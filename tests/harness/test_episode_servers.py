@@ -6,6 +6,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 
 def _eval(out, cache, env, method: str, workers: int) -> subprocess.CompletedProcess:
     return subprocess.run(
@@ -15,6 +17,7 @@ def _eval(out, cache, env, method: str, workers: int) -> subprocess.CompletedPro
         capture_output=True, text=True, env=env)
 
 
+@pytest.mark.slow
 def test_results_do_not_depend_on_workers_or_batching(tmp_path, shared_cache, plugin_env):
     one = _eval(tmp_path / "w1", shared_cache, plugin_env, "batched_centre", 1)
     two = _eval(tmp_path / "w2", shared_cache, plugin_env, "batched_centre", 2)

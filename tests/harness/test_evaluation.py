@@ -22,6 +22,7 @@ def _config(tmp_path, cache, **kw) -> EvalConfig:
     return EvalConfig(**base)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", list_tasks())
 def test_oracle_replays_itself_on_every_split(task, tmp_path, shared_cache):
     summary = evaluate(_config(tmp_path, shared_cache, task=task))
@@ -33,6 +34,7 @@ def test_oracle_replays_itself_on_every_split(task, tmp_path, shared_cache):
         assert stats["diverged_episodes"] == 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", ["corner", "half", "tshirt"])
 def test_random_policy_fails(task, tmp_path, shared_cache):
     summary = evaluate(_config(tmp_path, shared_cache, task=task, method="random"))
@@ -44,6 +46,7 @@ def test_random_policy_fails(task, tmp_path, shared_cache):
     assert all(s["mean_error_m"] > 0.02 for s in summary["splits"].values())
 
 
+@pytest.mark.slow
 def test_displaced_oracle_fails_with_larger_error(tmp_path, shared_cache):
     """The metric separates the expert from a near miss: a 4 cm pick displacement."""
     exact = evaluate(_config(tmp_path, shared_cache, splits=("si",), episodes=2))

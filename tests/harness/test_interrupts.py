@@ -86,6 +86,7 @@ pytestmark = pytest.mark.skipif(not Path("/proc/self/stat").exists(),
 
 @pytest.mark.parametrize(("sig", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)],
                          ids=["SIGINT", "SIGTERM"])
+@pytest.mark.slow
 def test_an_interrupt_prints_one_line_and_the_same_command_resumes(sig, status, tmp_path,
                                                                    shared_cache):
     """Ctrl-C reaches the whole foreground group, children included (a terminal sends
@@ -145,6 +146,7 @@ def test_the_files_of_a_run_directory_have_the_umask_mode(tmp_path, shared_cache
                      for name in modes}, modes
 
 
+@pytest.mark.slow
 def test_an_interrupted_dataset_says_it_is_not_kept(tmp_path, shared_cache):
     """Demonstrations are written whole or not at all (harness/data/writer.py): the line
     says so, and nothing of the dataset is left."""
@@ -166,6 +168,7 @@ def test_an_interrupted_dataset_says_it_is_not_kept(tmp_path, shared_cache):
 EPOCHS = 20
 
 
+@pytest.mark.slow
 def test_an_interrupted_training_names_its_last_epoch_and_resumes(tmp_path, shared_cache,
                                                                   plugin_env):
     out = tmp_path / "ckpt"

@@ -33,6 +33,7 @@ def _run(out, cache, env, workers: int) -> subprocess.CompletedProcess:
                     "--workers", str(workers), env=env)
 
 
+@pytest.mark.slow
 def test_run_all_trains_once_and_evaluates_the_same_with_any_workers(tmp_path, shared_cache,
                                                                      plugin_env):
     one = _run(tmp_path / "w1", shared_cache, plugin_env, 1)
@@ -115,6 +116,7 @@ def _train(out, cache, env, epochs: int, **kw) -> list[str]:
             "--cache", str(cache), "--no-progress"]
 
 
+@pytest.mark.slow
 def test_a_killed_training_resumes_to_the_same_weights(tmp_path, shared_cache, plugin_env):
     epochs = 30
     killed = tmp_path / "killed"

@@ -61,6 +61,7 @@ def assert_same_observation(built: Observation, given: Observation) -> None:
     assert built.privileged is None
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", expand_tasks("all"))
 def test_builder_matches_evaluation_at_every_step(task, shared_cache, tmp_path):
     path = generate_demos(DemoConfig(task=task, episodes=1, sim_preset="tiny",

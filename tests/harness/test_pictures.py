@@ -128,6 +128,7 @@ def test_bad_heatmaps_are_refused_naming_the_method(value):
     assert "\n" not in str(err.value)
 
 
+@pytest.mark.slow
 def test_a_policy_with_the_hook_gets_heatmap_overlays(tmp_path, shared_cache, plugin_env):
     out = tmp_path / "heat.png"
     done = subprocess.run(

@@ -32,7 +32,8 @@ from pathlib import Path
 import pytest
 
 pytest.importorskip("ray")
-pytestmark = pytest.mark.xdist_group("ray")  # one Ray at a time (`pytest --dist loadgroup`)
+# one Ray at a time (`pytest --dist loadgroup`); minutes of real Ray (README, "Tests")
+pytestmark = [pytest.mark.xdist_group("ray"), pytest.mark.slow]
 
 MARK = "FOLD_HARNESS_TEST_RAY_CLUSTER"
 RAY = str(Path(sys.executable).parent / "ray")

@@ -21,7 +21,8 @@ import pytest
 from harness.cli import main
 
 ray = pytest.importorskip("ray")
-pytestmark = pytest.mark.xdist_group("ray")  # one Ray at a time (`pytest --dist loadgroup`)
+# one Ray at a time (`pytest --dist loadgroup`); minutes of real Ray (README, "Tests")
+pytestmark = [pytest.mark.xdist_group("ray"), pytest.mark.slow]
 
 
 @pytest.fixture(scope="module")

@@ -7,6 +7,7 @@ coordinates on the same settled cloth, on the default preset.
 """
 
 import numpy as np
+import pytest
 
 from harness.sim.config import get_preset
 from harness.sim.isolation import run_isolated
@@ -22,6 +23,7 @@ MOVES = [  # (pick, place) world points as the rollout made them from pixels and
 ]
 
 
+@pytest.mark.slow
 def test_formerly_diverging_random_drags_stay_physical():
     # in a fresh process: a second episode in one PyBullet process differs (docs/simulator.md)
     x = run_isolated(replay_world_moves, "corner", "si", 14, MOVES, get_preset("default"))

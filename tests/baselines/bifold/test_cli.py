@@ -22,6 +22,7 @@ from harness.data import DemoDataset  # noqa: E402
 from harness.methods.registry import get_method  # noqa: E402
 
 
+@pytest.mark.slow
 def test_run_trains_and_evaluates_the_tiny_preset(tmp_path):
     out = tmp_path / "run"
     done = subprocess.run(

@@ -322,6 +322,7 @@ def test_the_method_declares_its_presets():
 
 @pytest.mark.skipif("cliport" not in list_methods(),
                     reason="the cliport entry point is not installed (pip install -e .)")
+@pytest.mark.slow
 def test_run_trains_and_evaluates_the_tiny_preset(tmp_path):
     """`harness run` end to end: two tiny corner demonstrations, the tiny preset, one
     evaluation episode (the tiny simulator preset)."""

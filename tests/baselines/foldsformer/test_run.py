@@ -30,6 +30,8 @@ from harness.cli import main  # noqa: E402
 from harness.data import DemoDataset  # noqa: E402
 from harness.methods.registry import get_method, list_methods, register_method  # noqa: E402
 
+pytestmark = pytest.mark.slow  # trains and evaluates real runs (README, "Tests")
+
 
 def _harness(*argv: str) -> SimpleNamespace:
     """`harness argv` in this process: its exit code and what it printed."""
