@@ -15,6 +15,19 @@ from pathlib import Path
 
 import pytest
 
+
+@pytest.fixture(autouse=True)
+def sigint_not_ignored():
+    """A shell without job control starts a background job (`pytest ... &`) with SIGINT
+    ignored, and the harness keeps an ignored SIGINT ignored, as `nohup` asks
+    (harness/interrupts.py): these tests would then find no interrupt to handle. They
+    run with Python's own SIGINT handler, here and in the processes they start."""
+    before = signal.getsignal(signal.SIGINT)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, before)
+
+
 LINE = re.compile(r"harness: interrupted; (\d+) episodes? recorded in (.+); rerun the same "
                   r"command to resume")
 
