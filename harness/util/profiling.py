@@ -10,11 +10,13 @@ hook would run). Unset, as always outside that benchmark, this costs one lookup.
 from __future__ import annotations
 
 import cProfile
+import marshal
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from harness.util.atomic_files import atomic_write
 from harness.util.held_signals import held
 
 PROFILE_ENV = "FOLD_HARNESS_PROFILE_DIR"
@@ -35,8 +37,6 @@ def child_profile(role: str) -> Iterator[None]:
         profile.disable()
         # the parent closes a server's pipe once its result is in, and the child then
         # stops itself with SIGTERM (harness/sim/isolation.py): it waits for the stats
-        with held():
-            path = Path(directory) / f"{role}-{os.getpid()}.prof"
-            path.parent.mkdir(parents=True, exist_ok=True)
-            profile.dump_stats(str(path.with_suffix(".part")))
-            os.replace(path.with_suffix(".part"), path)
+        with held(), atomic_write(Path(directory) / f"{role}-{os.getpid()}.prof") as out:
+            profile.create_stats()  # what Profile.dump_stats writes, written atomically
+            marshal.dump(profile.stats, out)  # type: ignore[attr-defined]

@@ -35,7 +35,7 @@ def test_children_write_their_profiles(tmp_path):
         stats = pstats.Stats(str(path))
         assert any(name == "stepSimulation" or "stepSimulation" in name
                    for _, _, name in stats.stats), path.name  # type: ignore[attr-defined]
-    assert not list(profiles.glob("*.part"))
+    assert all(p.name.endswith(".prof") for p in profiles.iterdir())  # no partial file
 
 
 def test_no_profiles_without_the_variable(tmp_path):
