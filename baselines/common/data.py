@@ -203,16 +203,19 @@ class DemoTorchDataset(Dataset):
         step = episode.steps[s]
         obs = self.observation(index)
         h, w = step.image_shape
-        slots = self.context_frames
-        window, valid = context_window(obs.context, slots)
+        window, valid = context_window(obs.context, self.context_frames)
         blank_rgb, blank = np.zeros((h, w, 3), np.uint8), np.zeros((h, w), np.float32)
         blank_mask = np.zeros((h, w), bool)
-        ctx_rgb = [blank_rgb if k is None else k.rgb for k in window] if self.with_rgb else []
-        ctx_depth = [blank if k is None else k.depth for k in window]
-        ctx_mask = [blank_mask if k is None else k.mask for k in window]
-        subgoals = list(obs.subgoals) if self.with_subgoals else []
-        frame = [obs.rgb] if self.with_rgb else []
-        images = [*frame, obs.depth, obs.mask, *ctx_rgb, *ctx_depth, *ctx_mask, *subgoals]
+        groups = {  # every image of the sample, by key, in one list for one transform
+            "rgb": [obs.rgb] if self.with_rgb else [],
+            "depth": [obs.depth], "mask": [obs.mask],
+            "context_rgb": ([blank_rgb if k is None else k.rgb for k in window]
+                            if self.with_rgb else []),
+            "context_depth": [blank if k is None else k.depth for k in window],
+            "context_mask": [blank_mask if k is None else k.mask for k in window],
+            "subgoals": list(obs.subgoals) if self.with_subgoals else [],
+        }
+        images = [image for group in groups.values() for image in group]
         pick, place = step.arm_pick_px.copy(), step.arm_place_px.copy()
         if transform is not None:
             angle, shift = transform
@@ -222,15 +225,14 @@ class DemoTorchDataset(Dataset):
             place[active] = transform_points(place[active], angle, shift, h, w)
         else:  # copies: a caller may write into the arrays, never into the cached episode
             images = [np.array(x) for x in images]
-        out: dict[str, Any] = {}
-        if self.with_rgb:
-            out["rgb"] = images.pop(0)
-        out["depth"], out["mask"] = images[:2]
-        images = images[2:]
-        if self.with_rgb:
-            out["context_rgb"], images = images[:slots], images[slots:]
-        out["context_depth"], out["context_mask"] = images[:slots], images[slots:2 * slots]
-        goals = images[2 * slots:]
+        moved = iter(images)
+        out: dict[str, Any] = {key: [next(moved) for _ in group] for key, group in groups.items()}
+        if not self.with_rgb:
+            del out["rgb"], out["context_rgb"]
+        for key in ("rgb", "depth", "mask"):
+            if key in out:
+                (out[key],) = out[key]  # one frame, not a list
+        goals = out.pop("subgoals")
         out |= {
             "context_valid": valid,
             "context_instructions": ["" if k is None else k.instruction for k in window],

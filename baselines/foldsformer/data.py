@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 import torch
 
 from baselines.common.data import DemoTorchDataset, SampleView
@@ -42,6 +43,6 @@ class FoldsformerSamples(SampleView):
         frames, valid = frame_stack(sample["depth"], sample["subgoals"],
                                     self.camera(index).eye_height, self.config.height_scale_m,
                                     self.config.subgoal_slots)
-        sample = self.base.tensors(sample)
         return {"frames": torch.from_numpy(frames), "frames_valid": torch.from_numpy(valid),
-                **{k: sample[k] for k in KEYS}}
+                **{k: torch.from_numpy(sample[k]) if isinstance(sample[k], np.ndarray)
+                   else sample[k] for k in KEYS}}
