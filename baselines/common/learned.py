@@ -149,6 +149,30 @@ class LearnedMethod(Method):
         clear_text_caches(model)
         return self._policy(model.cpu(), typed, frames, data_digest=digest, epoch=epochs)
 
+    def load_official(self, path: str | Path, config: dict[str, Any],
+                      seed: int = 0) -> Policy:
+        """A policy from a state_dict file saved by the method's official code: the model
+        built from `config` (the architecture those weights fit: the `paper` preset), its
+        weights renamed from the official ones (the Learner's `official` names)."""
+        from baselines.common.official_weights import (
+            OfficialWeightsError,
+            convert_state_dict,
+            read_state_dict,
+        )
+        from baselines.common.policy import clear_text_caches
+
+        parts = self.parts()
+        if parts.official is None:
+            raise OfficialWeightsError(f"method {self.name!r} converts no official weights; "
+                                       "give --checkpoint the directory `harness train` wrote")
+        typed = self.typed(config)
+        model = self.new_model(typed, self.context_frames, seed, loading=True)
+        state = convert_state_dict(read_state_dict(path), parts.official(typed, model), model,
+                                   source=str(path))
+        model.load_state_dict(state)
+        clear_text_caches(model)
+        return self._policy(model, typed, self.context_frames)
+
     def load(self, directory: str | Path, seed: int = 0) -> Policy:
         """Rebuild a policy saved by `LearnedPolicy.save` (a run's `checkpoint/`)."""
         from baselines.common.checkpoint import load_checkpoint, read_checkpoint

@@ -15,6 +15,7 @@ from torch import nn
 from torch.utils.data import Dataset
 
 from baselines.common.data import DemoTorchDataset
+from baselines.common.official_weights import OfficialNames
 from baselines.common.readout import Maps
 from baselines.common.trainer import LossFn
 from harness.types import Action, Observation
@@ -42,6 +43,9 @@ class Learner(Generic[C]):
     mode without gradient, then the read-out (baselines/common/readout.py); returns the
     actions and a function giving the last observation's picture maps. The policy calls
     it with one observation at a time (baselines/common/policy.py says why).
+    official(config, model): how a state_dict saved by the method's official code names
+    this model's weights (baselines/common/official_weights.py); None where the method
+    has no official code to bring weights from.
     """
 
     name: str
@@ -50,3 +54,4 @@ class Learner(Generic[C]):
     act: Act
     samples: Callable[[DemoTorchDataset, C], Dataset] | None = None
     reads_rgb: bool = True
+    official: Callable[[C, nn.Module], OfficialNames] | None = None

@@ -49,6 +49,7 @@ def check_fraction(config: Any, names: tuple[str, ...]) -> None:
 
 
 LR_SCHEDULES = ("constant", "cosine")
+PRECISIONS = ("autocast", "fp32")
 
 
 @dataclass(frozen=True)
@@ -98,12 +99,16 @@ class TrainingOptions:
     cosine over the run's epochs x steps per epoch, set at every step from the step alone,
     so a resume with the same `epochs` continues the same curve).
 
+    precision: "autocast" (mixed precision on CUDA: bfloat16 where the GPU has it, else
+    float16 with a GradScaler; float32 on the CPU) or "fp32" (float32 everywhere: what the
+    official code of every method trains in, so their `paper` presets set it).
+
     `later_options` names the fields added after checkpoints were written: a checkpoint
     that lacks one trained as the field's default does, so the trainer lets it resume
     (baselines/common/trainer.py). A method adds its own (baselines/deng/config.py).
     """
 
-    later_options: ClassVar[tuple[str, ...]] = ("lr_schedule",)
+    later_options: ClassVar[tuple[str, ...]] = ("lr_schedule", "precision")
 
     epochs: int = 100
     batch_size: int = 24
@@ -111,6 +116,7 @@ class TrainingOptions:
     weight_decay: float = 0.0  # the trainer's AdamW with no decay is the paper's Adam
     grad_clip: float | None = None
     lr_schedule: str = "constant"  # or "cosine"
+    precision: str = "autocast"  # or "fp32"
     sigma_px: float = 5.0
     augment: bool = True
     val_fraction: float = 0.05
@@ -125,6 +131,7 @@ class TrainingOptions:
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1 (got {getattr(self, name)})")
         check_choice("lr_schedule", self.lr_schedule, LR_SCHEDULES)
+        check_choice("precision", self.precision, PRECISIONS)
         if self.num_workers < 0:
             raise ValueError(f"num_workers must be 0 (batches built in the training "
                              f"process) or more (got {self.num_workers})")
@@ -142,4 +149,4 @@ class TrainingOptions:
 
 # the fields of TrainingOptions the trainer itself reads (the others shape the data)
 TRAINER_FIELDS = ("epochs", "batch_size", "lr", "weight_decay", "grad_clip", "lr_schedule",
-                  "num_workers")
+                  "num_workers", "precision")

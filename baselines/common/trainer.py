@@ -339,7 +339,7 @@ def train(model: torch.nn.Module, loss_fn: LossFn, train_dataset: Dataset,
     model.to(device)
     optimizer = torch.optim.AdamW(model.parameters(), lr=config.lr,
                                   weight_decay=config.weight_decay)
-    amp = _amp_dtype(device, run.amp)
+    amp = _amp_dtype(device, run.amp and config.precision == "autocast")
     scaler = torch.amp.GradScaler("cuda", enabled=amp == torch.float16)
 
     start_epoch, history, resumed_from = 0, [], None
