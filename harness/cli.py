@@ -132,7 +132,9 @@ def build_parser() -> argparse.ArgumentParser:
     _common(ev)
     _eval_args(ev)
     ev.add_argument("--checkpoint", default=None, help="trained policy directory (a learned "
-                    "method needs one)")
+                    "method needs one), or a state_dict file saved by the method's official "
+                    "code, converted into the architecture of --method-preset (default "
+                    "paper; docs/<method>.md lists the names)")
     ev.add_argument("--allow-untrained", action="store_true",
                     help="evaluate a learned method without --checkpoint, on its untrained "
                          "weights (smoke tests; the summary says untrained and tables never "
@@ -144,7 +146,8 @@ def build_parser() -> argparse.ArgumentParser:
     _common(render)
     render.add_argument("--method", default="oracle", help="method name (see `harness list`)")
     render.add_argument("--split", default="si", help="split of the episode (train, si, usi, ut)")
-    render.add_argument("--checkpoint", default=None, help="trained policy directory")
+    render.add_argument("--checkpoint", default=None, help="trained policy directory, or a "
+                        "state_dict file of the method's official code (as harness eval)")
     _method_options(render)
     render.add_argument("--size", type=int, default=224, help="image size in pixels")
     render.add_argument("--format", default=None,
@@ -227,6 +230,27 @@ def _method_config(args: argparse.Namespace) -> dict:
     return resolve_config(get_method(args.method), args.method_preset, args.method_config)
 
 
+def _checkpoint_method_config(args: argparse.Namespace, checkpoint: str | None) -> dict:
+    """The method config of an eval or render: a checkpoint directory carries its own (so
+    --method-preset and --method-config are refused); official weights in a file fit the
+    architecture of --method-preset, `paper` by default; without a checkpoint, the
+    resolved --method-preset and --method-config."""
+    if checkpoint is None:
+        return _method_config(args)
+    if Path(checkpoint).is_file():
+        from harness.methods.config import resolve_config
+        from harness.methods.registry import get_method
+
+        method = get_method(args.method)
+        preset = args.method_preset or ("paper" if "paper" in method.presets else None)
+        return resolve_config(method, preset, args.method_config)
+    if args.method_preset or args.method_config:
+        raise ValueError(f"--method-preset and --method-config configure a method to "
+                         f"build or train; the checkpoint {checkpoint} carries its own "
+                         "config (training.json), so drop them")
+    return {}
+
+
 def _eval_config(args: argparse.Namespace, task: str, out: Path, checkpoint: str | None,
                  method_config: dict):
     from harness.evaluation import EvalConfig
@@ -263,11 +287,7 @@ def cmd_eval(args: argparse.Namespace, checkpoint: str | None,
 
     validate_rate(args.rate)
     if method_config is None:
-        if checkpoint is not None and (args.method_preset or args.method_config):
-            raise ValueError(f"--method-preset and --method-config configure a method to "
-                             f"build or train; the checkpoint {checkpoint} carries its own "
-                             "config (training.json), so drop them")
-        method_config = {} if checkpoint is not None else _method_config(args)
+        method_config = _checkpoint_method_config(args, checkpoint)
     configs = [_eval_config(args, task, out, checkpoint, method_config)
                for task, out in _task_outs(args)]
     check_config(configs[0])  # the tasks' runs differ in task only: refused alike, at once
@@ -358,11 +378,7 @@ def cmd_render(args: argparse.Namespace) -> Path:
     from harness.report.pictures import format_of
     from harness.report.render_rollout import RenderRequest, render_episode
 
-    if args.checkpoint is not None and (args.method_preset or args.method_config):
-        raise ValueError(f"--method-preset and --method-config configure a method to build; "
-                         f"the checkpoint {args.checkpoint} carries its own config, so drop "
-                         "them")
-    config = {} if args.checkpoint is not None else _method_config(args)
+    config = _checkpoint_method_config(args, args.checkpoint)
     rendered = render_episode(RenderRequest(
         task=args.task, split=args.split, seed=args.seed, out=args.out, method=args.method,
         checkpoint=args.checkpoint, method_config=config, sim_preset=args.preset,

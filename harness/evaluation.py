@@ -8,6 +8,7 @@ one appended JSON line per finished episode; an interrupted run resumes from the
 
 from __future__ import annotations
 
+import functools
 import json
 import platform
 import sys
@@ -20,11 +21,17 @@ from tqdm import tqdm
 
 import harness
 from harness.camera import Camera
+from harness.data.manifest import file_digest
 from harness.executors import Executor, get_executor
 from harness.methods.base import Method, declared_subgoals
 from harness.methods.config import resolve_config
 from harness.methods.registry import get_method
-from harness.protocol.episodes import RolloutResult, RolloutSpec, make_policy
+from harness.protocol.episodes import (
+    RolloutResult,
+    RolloutSpec,
+    make_policy,
+    takes_weights_file,
+)
 from harness.protocol.metrics import (
     SUCCESS_THRESHOLD_M,
     mask_iou,
@@ -125,6 +132,9 @@ class EvalConfig:
             "camera": self.camera.to_dict(), "checkpoint": self.checkpoint,
             "method_config": self.method_config, "threshold_m": self.threshold_m,
             **generator_revision_fields(),  # plans and oracle (the simulator's: sim_config)
+            # only for a weights file, so that every other run keeps its identity: the
+            # file's bytes, since nothing in it records what it holds
+            **weights_file_fields(self.checkpoint),
         }
 
 
@@ -299,11 +309,15 @@ def _check_method(config: EvalConfig) -> None:
             raise ValueError(f"method {name!r} is scripted and loads no checkpoint; drop "
                              f"--checkpoint {config.checkpoint}")
         path = Path(config.checkpoint)
-        if not path.is_dir():
-            state = "is a file" if path.exists() else "does not exist"
-            raise ValueError(f"--checkpoint {path} {state}; give the directory that "
+        if path.is_file() and not takes_weights_file(method):
+            raise ValueError(f"--checkpoint {path} is a file, and method {name!r} converts "
+                             "no official weights; give the directory that "
                              f"`harness train --method {name}` wrote")
-        make, what = (lambda: make_policy(method, path, {}, config.seed),
+        if not path.exists():
+            raise ValueError(f"--checkpoint {path} does not exist; give the directory that "
+                             f"`harness train --method {name}` wrote, or a state_dict file "
+                             "saved by the method's official code")
+        make, what = (lambda: make_policy(method, path, config.method_config, config.seed),
                       f"could not load --checkpoint {path}")
     if config.fail_fast:
         make()
@@ -377,11 +391,31 @@ def summarise(config: EvalConfig, records: list[dict]) -> dict:
     return summary
 
 
+def weights_file_fields(checkpoint: str | None) -> dict:
+    """{"checkpoint_sha256": ...} for a weights file given as --checkpoint, else {}."""
+    if checkpoint is None or not Path(checkpoint).is_file():
+        return {}
+    stat = Path(checkpoint).stat()
+    return {"checkpoint_sha256": _file_sha256(str(Path(checkpoint).resolve()), stat.st_size,
+                                              stat.st_mtime_ns)}
+
+
+@functools.lru_cache(maxsize=8)
+def _file_sha256(path: str, size: int, mtime_ns: int) -> str:
+    """A weights file's digest, read once per (path, size, mtime): identity() is asked for
+    every record, and official weights run to hundreds of megabytes."""
+    return file_digest(Path(path))
+
+
 def _training(checkpoint: str | None) -> dict | None:
     """What the checkpoint was trained on (its training.json, written by `harness train`):
     tables put a learner's numbers under its number of demonstrations per task."""
     if checkpoint is None:
         return None
+    if Path(checkpoint).is_file():
+        return {"demos_per_task": None, "tasks": None,
+                "note": "weights saved by the method's official code",
+                **weights_file_fields(checkpoint)}
     path = Path(checkpoint) / "training.json"
     try:
         stored = json.loads(path.read_text(encoding="utf-8"))

@@ -149,6 +149,11 @@ class LearnedMethod(Method):
         clear_text_caches(model)
         return self._policy(model.cpu(), typed, frames, data_digest=digest, epoch=epochs)
 
+    def converts_official_weights(self) -> bool:
+        """Whether `load_official` can rename a state_dict of the method's official code
+        (its Learner names them; imports torch)."""
+        return self.parts().official is not None
+
     def load_official(self, path: str | Path, config: dict[str, Any],
                       seed: int = 0) -> Policy:
         """A policy from a state_dict file saved by the method's official code: the model

@@ -126,8 +126,29 @@ def make_policy(method: Method, checkpoint: str | Path | None, config: Mapping[s
     and the pictures (harness/report/render_rollout.py) all make theirs here, so each gets
     the policy the others would."""
     if checkpoint is not None:
+        if Path(checkpoint).is_file():
+            return load_weights_file(method, checkpoint, config, seed)
         return method.load(checkpoint, seed=seed)
     return method.build(dict(config), seed=seed)
+
+
+def takes_weights_file(method: Method) -> bool:
+    """A learned method that converts weights saved by its official code
+    (baselines/common/learned.py `LearnedMethod.load_official`)."""
+    converts = getattr(method, "converts_official_weights", None)
+    return callable(getattr(method, "load_official", None)) and bool(
+        converts is None or converts())
+
+
+def load_weights_file(method: Method, path: str | Path, config: Mapping[str, Any],
+                      seed: int) -> Policy:
+    """A policy from a state_dict file of the method's official code, in the architecture
+    `config` builds (the `paper` preset unless the run said otherwise)."""
+    if not takes_weights_file(method):
+        raise ValueError(f"method {method.name!r} loads a checkpoint directory, not the file "
+                         f"{path}; give the directory `harness train --method {method.name}` "
+                         "wrote")
+    return method.load_official(path, dict(config), seed=seed)
 
 
 def _params(step: StepPlan, sim_speed: float) -> PickPlaceParams:

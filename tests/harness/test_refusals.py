@@ -69,7 +69,19 @@ def test_a_missing_or_broken_checkpoint_is_refused_before_any_episode(tmp_path, 
     err = _refused(_eval(out, tmp_path / "c", "--method", "bifold", "--checkpoint",
                          str(tmp_path / "nonexistent")), capsys)
     assert err == (f"--checkpoint {tmp_path / 'nonexistent'} does not exist; give the "
-                   "directory that `harness train --method bifold` wrote")
+                   "directory that `harness train --method bifold` wrote, or a state_dict "
+                   "file saved by the method's official code")
+    a_file = tmp_path / "weights.pth"
+    a_file.write_bytes(b"not weights")
+    err = _refused(_eval(out, tmp_path / "c", "--method", "test_untrained_learner",
+                         "--checkpoint", str(a_file)), capsys)
+    assert err == (f"--checkpoint {a_file} is a file, and method 'test_untrained_learner' "
+                   "converts no official weights; give the directory that `harness train "
+                   "--method test_untrained_learner` wrote")
+    err = _refused(_eval(out, tmp_path / "c", "--method", "bifold", "--method-preset", "tiny",
+                         "--checkpoint", str(a_file)), capsys)
+    assert err.startswith(f"method 'bifold' could not load --checkpoint {a_file}: "
+                          f"OfficialWeightsError: {a_file} is not a torch weights file")
     broken = tmp_path / "broken"
     broken.mkdir()
     (broken / "weights.json").write_text("{not json")
