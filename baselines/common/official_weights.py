@@ -51,6 +51,10 @@ class OfficialNames:
     name, where the official layout differs (a transposed or reshaped tensor).
     prefixes: leading module names stripped from every official key first (a wrapper's
     "module." from DataParallel, a Lightning module's attribute name).
+    expand: a function of the (stripped) official state_dict giving the one the rules
+    read, where one official tensor holds several of ours or several official tensors
+    one of ours (a fused q/k/v projection, tokens kept apart); None reads it as it is.
+    Its new names are what the messages then name.
     """
 
     rules: tuple[tuple[str, str], ...]
@@ -58,6 +62,7 @@ class OfficialNames:
     ours_only: tuple[tuple[str, str], ...] = ()
     transforms: tuple[tuple[str, Callable[[torch.Tensor], torch.Tensor]], ...] = ()
     prefixes: tuple[str, ...] = ()
+    expand: Callable[[dict[str, torch.Tensor]], dict[str, torch.Tensor]] | None = None
 
     def strip(self, name: str) -> str:
         for prefix in self.prefixes:
@@ -129,6 +134,8 @@ def convert_state_dict(official: Mapping[str, torch.Tensor], names: OfficialName
     ours = model.state_dict()
     converted: dict[str, torch.Tensor] = {}
     origin: dict[str, str] = {}
+    if names.expand is not None:
+        official = names.expand({names.strip(raw): t for raw, t in official.items()})
     for raw, tensor in official.items():
         name = names.strip(raw)
         if names.dropped(name):
@@ -162,6 +169,8 @@ def mapping_rows(names: OfficialNames, model: nn.Module,
     """(official name, our name) for every key of `official` that maps: the rows of the
     mapping table in docs/<method>.md."""
     rows = []
+    if names.expand is not None:
+        official = names.expand({names.strip(raw): t for raw, t in official.items()})
     for raw in official:
         name = names.strip(raw)
         if not names.dropped(name):

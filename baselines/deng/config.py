@@ -7,7 +7,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import ClassVar
 
 from baselines.common.options import (
@@ -25,7 +25,10 @@ from baselines.common.options import (
 # 12 layers, 8 heads, 77 tokens).
 CLIP_TEXT = "openai/clip-vit-base-patch32"
 TEXT_TRAIN = ("frozen", "full")
-GRAPH_ENCODERS = ("end_to_end", "pretrained")
+# "frozen" is the pretrained encoder's architecture and training (no gradient) at its
+# random initialisation: the `offline_paper` build, where no weights file can be read,
+# and the shape a converted official checkpoint fills (baselines/deng/official.py)
+GRAPH_ENCODERS = ("end_to_end", "pretrained", "frozen")
 # one pick-and-place head, the right arm's: every task here is unimanual, and acting with
 # two arms is not implemented, so a config asking for them is refused when it is made
 ARMS = (1,)
@@ -44,6 +47,40 @@ PLACE_LOSSES = ("bce", "cross_entropy")
 # to every patch token first, so that a place that depends on which corner or edge is
 # picked (Half, Triangle, the garments) can follow the pick, as CLIPort's transport does
 PLACE_CONDITIONINGS = ("none", "pick")
+# Where the official code (github dengyh16code/language_deformable) computes otherwise,
+# each option's first value is ours, the other the official one; docs/deng.md, "Against
+# the official code", gives the official file and function of every row.
+# the depth ViT's input: our mask + height above the table in cm, or the official single
+# channel, the masked metric depth (utils/dataset.py `preprocess`: 0 off the cloth)
+DEPTH_INPUTS = ("mask_height", "masked_depth")
+# farthest point sampling starts at the first voxel, or at a random one (utils/graph.py `fps`)
+FPS_STARTS = ("first", "random")
+# fewer voxels than num_points: pad and mask the empty slots, or keep sampling as the
+# official `fps` does, which then repeats the first voxel's point until num_points
+FEWER_POINTS = ("pad", "repeat")
+# the voxel grid: cells at multiples of voxel_size in world coordinates, or open3d's
+# `voxel_down_sample` grid, which starts half a voxel below the cloud's minimum
+VOXEL_ORIGINS = ("world", "min_bound")
+# under augmentation the graph and the pick label come from the moved frame like the
+# image, or from the frame as recorded (utils/dataset.py: only the image and the place move)
+GRAPH_AUGMENTS = ("with_image", "unaugmented")
+# the depth under the pick pixel for its world point: the pixel's own, or the official
+# `get_world_coord_from_pixel`'s depth[u, v], rows and columns swapped
+PICK_LABEL_DEPTHS = ("pixel", "transposed")
+# text pads: masked out of the fusion, or CLIP's tokenizer's zero ids, all 77 token states
+# attended (the official transformer takes no mask)
+TEXT_PADDINGS = ("masked", "clip_zeros")
+# the CLIP text tower's arithmetic on a GPU: float32, or float16 as the official clip.load
+# leaves CLIP's weights on a GPU (layer norms in float32, as its LayerNorm does)
+TEXT_DTYPES = ("float32", "float16")
+# the fusion transformer: torch's TransformerEncoder (baselines/common/fusion.py), or the
+# official ViT-style blocks (Model/model.py `Transformer`: pre-norm, q/k/v without bias)
+FUSION_BLOCKS = ("torch", "vit")
+# class tokens and position embeddings drawn from N(0, 0.02) truncated, or the official
+# torch.randn (N(0, 1)); the official type embeddings are N(0, 0.02) either way
+TOKEN_INITS = ("trunc_normal", "randn")
+# the pick: moved onto the nearest cloth pixel, or the sampled point's pixel as it is
+PICK_SNAPS = ("mask", "none")
 
 
 @dataclass(frozen=True)
@@ -56,8 +93,10 @@ class DengConfig(TrainingOptions, FusionOptions, TextOptions):
     (CLIPTextConfig overrides) with the tokenizer `text_tokenizer`.
     graph_encoder: "end_to_end" trains the edge GNN with the rest (default); "pretrained"
     loads its weights from `graph_encoder_path` (a safetensors file written by
-    `baselines.deng.gnn.save_encoder`) and freezes them, as the paper did with its
-    cloth-dynamics encoder.
+    `baselines.deng.gnn.save_encoder`, or the official repo's train/vsbl_edge_best.pth,
+    VCD's edge GNN) and freezes them, as the official code does (`paper`); the path is
+    needed when the model is built to train, not when a checkpoint or official weights
+    fill it; "frozen" freezes it at its random initialisation (`offline_paper`).
     arms: pick and place heads, one per arm; only 1 (the right arm: the unimanual tasks),
     kept as a field so that checkpoints and run configs keep their keys.
     pick_loss: "bce" (Deng's: a sigmoid per valid point against the one-hot of the labelled
@@ -67,12 +106,24 @@ class DengConfig(TrainingOptions, FusionOptions, TextOptions):
     place_conditioning: "none" (Deng's) or "pick" (the place decoder also sees the picked
     point's token; see PLACE_CONDITIONINGS).
 
-    place_conditioning and place_loss came after the first checkpoints: one that lacks
-    them trained with their defaults (`later_options`, baselines/common/options.py).
+    The options below follow the official code where `paper` sets them (their constants
+    above say what each value does; docs/deng.md, "Against the official code", lists them
+    row by row); their defaults are what this package computed before they existed:
+    depth_input, fps_start, fewer_points, voxel_origin, graph_augment, pick_label_depth,
+    text_padding, text_dtype, text_projection (False: CLIP's states enter the fusion
+    unprojected, which needs the tower's width to be fusion_dim), fusion_block,
+    final_norm (False: no LayerNorm after the fusion), place_relu (False: the place
+    decoder's 1x1 convolutions without a ReLU between them), token_init, pick_snap.
+
+    Every option after pick_weight came after the first checkpoints: one that lacks them
+    trained with their defaults (`later_options`, baselines/common/options.py).
     """
 
-    later_options: ClassVar[tuple[str, ...]] = (*TrainingOptions.later_options,
-                                                "place_conditioning", "place_loss")
+    later_options: ClassVar[tuple[str, ...]] = (
+        *TrainingOptions.later_options, "place_conditioning", "place_loss", "depth_input",
+        "fps_start", "fewer_points", "voxel_origin", "graph_augment", "pick_label_depth",
+        "text_padding", "text_dtype", "text_projection", "fusion_block", "final_norm",
+        "place_relu", "token_init", "pick_snap")
 
     text_model: str = CLIP_TEXT
     text_train: str = "frozen"  # the paper froze CLIP
@@ -97,6 +148,21 @@ class DengConfig(TrainingOptions, FusionOptions, TextOptions):
     pick_weight: float = 1.0  # the pick loss's weight against the place loss
     place_loss: str = "bce"
     place_conditioning: str = "none"
+    # where the official code differs (DEPTH_INPUTS ... PICK_SNAPS above)
+    depth_input: str = "mask_height"
+    fps_start: str = "first"
+    fewer_points: str = "pad"
+    voxel_origin: str = "world"
+    graph_augment: str = "with_image"
+    pick_label_depth: str = "pixel"
+    text_padding: str = "masked"
+    text_dtype: str = "float32"
+    text_projection: bool = True
+    fusion_block: str = "torch"
+    final_norm: bool = True
+    place_relu: bool = True
+    token_init: str = "trunc_normal"
+    pick_snap: str = "mask"
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -108,9 +174,14 @@ class DengConfig(TrainingOptions, FusionOptions, TextOptions):
         check_choice("pick_loss", self.pick_loss, PICK_LOSSES)
         check_choice("place_loss", self.place_loss, PLACE_LOSSES)
         check_choice("place_conditioning", self.place_conditioning, PLACE_CONDITIONINGS)
-        if self.graph_encoder == "pretrained" and not self.graph_encoder_path:
-            raise ValueError("graph_encoder 'pretrained' needs graph_encoder_path (a "
-                             "safetensors file of the encoder's weights)")
+        for name, valid in (("depth_input", DEPTH_INPUTS), ("fps_start", FPS_STARTS),
+                            ("fewer_points", FEWER_POINTS), ("voxel_origin", VOXEL_ORIGINS),
+                            ("graph_augment", GRAPH_AUGMENTS),
+                            ("pick_label_depth", PICK_LABEL_DEPTHS),
+                            ("text_padding", TEXT_PADDINGS), ("text_dtype", TEXT_DTYPES),
+                            ("fusion_block", FUSION_BLOCKS), ("token_init", TOKEN_INITS),
+                            ("pick_snap", PICK_SNAPS)):
+            check_choice(name, getattr(self, name), valid)
         check_multiple(self, "image_size", of="patch_size")
         check_multiple(self, "fusion_dim", of="fusion_heads")
         check_at_least(self, ("num_points", "gnn_dim", "gnn_blocks", "fusion_layers"))
@@ -147,5 +218,31 @@ PRESETS: dict[str, DengConfig] = {
                         fusion_heads=4, epochs=15, batch_size=16, lr=1e-3, grad_clip=1.0,
                         lr_schedule="cosine", num_workers=1, pick_loss="cross_entropy",
                         place_loss="cross_entropy"),
-    "paper": DengConfig(),
+    # the official code's computation (docs/deng.md, "Against the official code"): its
+    # train/train_configs/graphdepth_model.yaml (Adam at 1e-4, batch 15, 100 epochs, no
+    # schedule, all demonstrations trained on, float32) and every quirk option at its
+    # official value; the frozen VCD graph encoder needs graph_encoder_path to train
+    "paper": DengConfig(graph_encoder="pretrained", batch_size=15, precision="fp32",
+                        val_fraction=0.0, depth_input="masked_depth", fps_start="random",
+                        fewer_points="repeat", voxel_origin="min_bound",
+                        graph_augment="unaugmented", pick_label_depth="transposed",
+                        text_padding="clip_zeros", text_dtype="float16",
+                        text_projection=False, fusion_block="vit", final_norm=False,
+                        place_relu=False, token_init="randn", pick_snap="none"),
 }
+
+# CLIP's text transformer as CLIP_TEXT's config holds it (CLIPTextConfig's defaults, and
+# the text tower of the official CLIP RN50 too): 512 wide, 12 layers of 8 heads, 77 tokens
+CLIP_TEXT_CONFIG = {"vocab_size": 49408, "hidden_size": 512, "intermediate_size": 2048,
+                    "num_hidden_layers": 12, "num_attention_heads": 8,
+                    "max_position_embeddings": 77, "hidden_act": "quick_gelu"}
+
+
+def offline_paper() -> DengConfig:
+    """`paper` at full size with nothing to download or read: the CLIP text tower built
+    from CLIP_TEXT_CONFIG with random weights, tokenised by the bundled MiniLM tokenizer
+    (CLIP's own is a download; its 30,522 ids fit CLIP's vocabulary, and its pad id is
+    0, CLIP's), and the graph encoder frozen at its random initialisation instead of read
+    from VCD's weights file. The same architecture and training as `paper`."""
+    return replace(PRESETS["paper"], text_model="", text_config=dict(CLIP_TEXT_CONFIG),
+                   text_tokenizer=MINILM, graph_encoder="frozen")

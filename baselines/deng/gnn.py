@@ -95,10 +95,35 @@ def save_encoder(encoder: EdgeGNN, path: str | Path) -> None:
 
 
 def load_encoder(encoder: EdgeGNN, path: str | Path) -> EdgeGNN:
-    """Load weights saved by `save_encoder` (strictly: same dim and blocks) and freeze."""
+    """Load weights saved by `save_encoder` (strictly: same dim and blocks), or VCD's own
+    torch file (the official repo's train/vsbl_edge_best.pth: its "encoder" and
+    "processor" state dicts, renamed by baselines/deng/official.py `vcd_names`), and
+    freeze them."""
+    if not str(path) or not Path(path).is_file():
+        raise FileNotFoundError(f"no graph encoder weights at {str(path)!r} "
+                                "(graph_encoder_path: a save_encoder safetensors file or "
+                                "VCD's vsbl_edge_best.pth)")
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no graph encoder weights at {path} (graph_encoder_path)")
-    encoder.load_state_dict(load_file(str(path)))
+    if path.suffix == ".safetensors":
+        encoder.load_state_dict(load_file(str(path)))
+    else:
+        encoder.load_state_dict(vcd_state(encoder, path))
     encoder.requires_grad_(False)
     return encoder
+
+
+def vcd_state(encoder: EdgeGNN, path: Path) -> dict[str, torch.Tensor]:
+    """Our encoder's state_dict from VCD's file: {"encoder": {...}, "processor": {...}}
+    read with torch's weights-only unpickler, flattened and renamed."""
+    from baselines.common.official_weights import OfficialWeightsError, convert_state_dict
+    from baselines.deng.official import vcd_names
+
+    loaded = torch.load(path, map_location="cpu", weights_only=True)
+    if not isinstance(loaded, dict) or not all(isinstance(loaded.get(k), dict)
+                                               for k in ("encoder", "processor")):
+        raise OfficialWeightsError(f"{path}: not VCD's encoder file (no 'encoder' and "
+                                   "'processor' state dicts)")
+    flat = {f"{part}.{name}": tensor for part, state in loaded.items()
+            if isinstance(state, dict) for name, tensor in state.items()
+            if isinstance(tensor, torch.Tensor)}
+    return convert_state_dict(flat, vcd_names(), encoder, source=str(path))

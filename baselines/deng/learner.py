@@ -1,8 +1,9 @@
 """Deng et al.'s parts for the shared skeleton (baselines/common/learned.py): the network
 (model.py), its loss (loss.py), its samples (data.py), and acting: one forward pass, then
 the pick is the most likely sampled point, mapped back to a pixel through the
-observation's camera (and onto the cloth mask), the place the argmax of the place
-heatmap, unconstrained."""
+observation's camera (and onto the cloth mask, unless pick_snap is "none", as the
+official agent leaves it), the place the argmax of the place heatmap, unconstrained;
+`official_names` (official.py) renames weights the official code saved."""
 
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ from baselines.deng.config import DengConfig
 from baselines.deng.data import DengSamples, graph_inputs
 from baselines.deng.loss import loss_function
 from baselines.deng.model import DengModel
+from baselines.deng.official import official_names
 from baselines.deng.points import points_to_pixels, snap_to_mask
 from harness.types import Action, Observation
 
@@ -54,8 +56,9 @@ def act(model: DengModel, config: DengConfig, observations: Sequence[Observation
     actions = []
     for i, observation in enumerate(observations):
         node = int(torch.argmax(pick[i]))
-        uv = snap_to_mask(points_to_pixels(graphs[i][1][node], observation.camera),
-                          observation.mask)
+        uv = points_to_pixels(graphs[i][1][node], observation.camera)
+        if config.pick_snap == "mask":
+            uv = snap_to_mask(uv, observation.mask)
         actions.append(Action.single((float(uv[0]), float(uv[1])),
                                      tuple(map(float, targets[i]))))
     last = len(observations) - 1
@@ -64,4 +67,4 @@ def act(model: DengModel, config: DengConfig, observations: Sequence[Observation
 
 
 LEARNER = Learner(name="deng", model=build_model, loss=loss_function, act=act,
-                  samples=DengSamples, reads_rgb=False)
+                  samples=DengSamples, reads_rgb=False, official=official_names)

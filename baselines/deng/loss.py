@@ -26,20 +26,32 @@ def forward_batch(model: nn.Module, batch: dict[str, Any]) -> tuple[torch.Tensor
                  batch["instruction"], pick_nodes=labels)
 
 
+def duplicates(points: torch.Tensor, labels: torch.Tensor, valid: torch.Tensor
+               ) -> torch.Tensor:
+    """(B, N) float: 1 at every valid point at the labelled point's position. The official
+    label (utils/dataset.py: `distances == np.min(distances)`) is 1 at each of them, and
+    fewer_points "repeat" repeats a point; without repeats it is the one-hot."""
+    rows = torch.arange(points.shape[0], device=points.device)
+    same = (points == points[rows, labels][:, None]).all(-1) & valid
+    return same.to(points.dtype)
+
+
 def pick_loss(logits: torch.Tensor, labels: torch.Tensor, valid: torch.Tensor,
-              kind: str) -> torch.Tensor:
+              kind: str, target: torch.Tensor | None = None) -> torch.Tensor:
     """(B,) pick loss of (B, N) point logits against (B,) labelled point indices.
 
     "bce" is Deng et al.'s (their train.py): a sigmoid per point against the one-hot of the
     labelled point, averaged over the sample's valid points, so that it is on the scale of
     the place heatmap's BCE (both are a mean of per-element BCEs with one small positive
     region). "cross_entropy" is a softmax over the points; padded points carry -1e4
-    logits, so they take no probability mass.
+    logits, so they take no probability mass. `target` ((B, N)) replaces the BCE's
+    one-hot (`duplicates`).
     """
     logits = logits.float()
     if kind == "cross_entropy":
         return F.cross_entropy(logits, labels, reduction="none")
-    one_hot = F.one_hot(labels, logits.shape[-1]).to(logits.dtype)
+    one_hot = (F.one_hot(labels, logits.shape[-1]).to(logits.dtype) if target is None
+               else target.to(logits.device, logits.dtype))
     per_point = F.binary_cross_entropy_with_logits(logits, one_hot, reduction="none")
     weights = valid.to(logits.dtype)
     return (per_point * weights).sum(-1) / weights.sum(-1).clamp(min=1)
@@ -65,7 +77,10 @@ def loss_function(config: DengConfig) -> LossFn:
         labels = batch["pick_node"][:, RIGHT].to(pick.device)
         target = gaussian_targets(batch["place_px"][:, RIGHT].cpu(), h, w, config.sigma_px)
         target = target.to(place.device, place.dtype)
-        picked = pick_loss(pick[:, 0], labels, valid, config.pick_loss)
+        official = None  # the official multi-hot label where points repeat
+        if config.fewer_points == "repeat":
+            official = duplicates(batch["points"].to(pick.device), labels, valid)
+        picked = pick_loss(pick[:, 0], labels, valid, config.pick_loss, official)
         placed = place_loss(place[:, 0], target, config.place_loss)
         return place.new_zeros(()) + (config.pick_weight * picked + placed).mean()
 

@@ -6,14 +6,19 @@ Sequence given to the fusion transformer, per sample:
      depth class token, depth patches (P = (image_size / patch_size)^2),
      graph class token, graph nodes (N = num_points, padded ones masked)]
 
+(with text_padding "clip_zeros" and fewer_points "repeat", `paper`'s, nothing is masked:
+the official transformer attends all 78 + 197 + 201 tokens)
+
 Every token also gets its modality's learned type token (0 text, 1 depth, 2 graph), text
 and patches a learned position embedding; graph nodes get none, their identity is their
 GNN embedding. Heads, one pair per arm:
 
     pick    a LayerNorm + linear score per graph node: (B, arms, N) logits, padded
             nodes at -1e4 (classification over the sampled points)
-    place   BiFold's 1x1-conv decoder (baselines/common/decoder.py, the same head as
-            Deng's ConvDecoder) on the patch tokens: (B, arms, H, W) logits; with
+    place   BiFold's 1x1-conv decoder (baselines/common/decoder.py: Deng's ConvDecoder
+            with a ReLU after each convolution but the last; without it, as the
+            official one is, with `place_relu` False, baselines/deng/decoder.py) on the
+            patch tokens: (B, arms, H, W) logits; with
             `place_conditioning` "pick" the picked node's fused token, through a linear
             layer per arm, is added to every patch token first (the labelled node when
             `pick_nodes` is given, as in training, else the most likely one)
@@ -28,11 +33,14 @@ from torch import nn
 from baselines.common.decoder import HeatmapDecoder
 from baselines.common.fusion import fusion_encoder
 from baselines.deng.config import DengConfig
+from baselines.deng.decoder import LinearHeatmapDecoder
+from baselines.deng.fusion import ViTFusion
 from baselines.deng.gnn import EdgeGNN, load_encoder
 from baselines.deng.graph import radius_graph
 from baselines.deng.text import load_text_encoder
 
-DEPTH_CHANNELS = 2  # mask, height above the table (baselines/deng/points.py)
+# the depth ViT's input channels per depth_input (baselines/deng/points.py `depth_channels`)
+DEPTH_CHANNELS = {"mask_height": 2, "masked_depth": 1}
 PADDED_LOGIT = -1e4  # a padded node's pick logit: exp(-1e4) is 0 in every float type
 TEXT, DEPTH, GRAPH = 0, 1, 2
 
@@ -43,40 +51,61 @@ def _trunc_normal(*shape: int) -> nn.Parameter:
     return p
 
 
+def _token(init: str, *shape: int) -> nn.Parameter:
+    """A learned token or position embedding: N(0, 0.02) truncated, or (token_init
+    "randn") the official torch.randn."""
+    return _trunc_normal(*shape) if init == "trunc_normal" else nn.Parameter(torch.randn(*shape))
+
+
 class DengModel(nn.Module):
     """forward(depth_input, points, points_valid, instructions) -> (pick, place) logits.
 
-    depth_input (B, 2, H, W) float (points.py `depth_channels`); points (B, N, 3) world
+    depth_input (B, C, H, W) float (points.py `depth_channels`); points (B, N, 3) world
     points, padded; points_valid (B, N) bool. `load_pretrained=False` skips reading
     `graph_encoder_path` (a checkpoint's weights replace it anyway) but still freezes it.
+    The official code's options (DengConfig: fusion_block, final_norm, text_projection,
+    place_relu, token_init) choose its parts where they differ from ours.
     """
 
     def __init__(self, config: DengConfig, load_pretrained: bool = True) -> None:
         super().__init__()
         self.config = config
         width = config.fusion_dim
+        init = config.token_init
         self.text = load_text_encoder(config)
-        self.text_proj = nn.Linear(self.text.dim, width)
-        self.text_pos = _trunc_normal(1, config.text_max_length + 1, width)
+        if config.text_projection:
+            self.text_proj: nn.Module = nn.Linear(self.text.dim, width)
+        elif self.text.dim != width:
+            raise ValueError(f"text_projection False needs the text tower's width "
+                             f"{self.text.dim} to be fusion_dim (got {width})")
+        else:  # the official CLIP states enter the fusion as they are
+            self.text_proj = nn.Identity()
+        self.text_pos = _token(init, 1, config.text_max_length + 1, width)
         self.grid = config.image_size // config.patch_size
         self.patches = self.grid**2
-        self.patch_embed = nn.Conv2d(DEPTH_CHANNELS, width, config.patch_size,
+        self.patch_embed = nn.Conv2d(DEPTH_CHANNELS[config.depth_input], width,
+                                     config.patch_size,
                                      stride=config.patch_size)  # linear patch embedding
-        self.image_pos = _trunc_normal(1, self.patches + 1, width)
+        self.image_pos = _token(init, 1, self.patches + 1, width)
         self.gnn = EdgeGNN(config.gnn_dim, config.gnn_blocks)
-        if config.graph_encoder == "pretrained":
-            if load_pretrained:
+        if config.graph_encoder in ("pretrained", "frozen"):
+            if load_pretrained and config.graph_encoder == "pretrained":
                 load_encoder(self.gnn, config.graph_encoder_path)
             self.gnn.requires_grad_(False)
         self.graph_proj = nn.Linear(config.gnn_dim, width)
-        self.class_tokens = _trunc_normal(3, width)  # text, depth, graph
+        self.class_tokens = _token(init, 3, width)  # text, depth, graph
         self.type_tokens = nn.Embedding(3, width)
-        nn.init.trunc_normal_(self.type_tokens.weight, std=0.02)
-        self.fusion = fusion_encoder(config, width)
-        self.norm = nn.LayerNorm(width)
+        if init == "trunc_normal":
+            nn.init.trunc_normal_(self.type_tokens.weight, std=0.02)
+        else:  # the official init_weights: N(0, 0.02)
+            nn.init.normal_(self.type_tokens.weight, std=0.02)
+        self.fusion = (fusion_encoder(config, width) if config.fusion_block == "torch"
+                       else ViTFusion(config, width))
+        self.norm = nn.LayerNorm(width) if config.final_norm else nn.Identity()
         self.pick = nn.ModuleList(nn.Sequential(nn.LayerNorm(width), nn.Linear(width, 1))
                                   for _ in range(config.arms))
-        self.place = nn.ModuleList(HeatmapDecoder(width, config.patch_size)
+        decoder = HeatmapDecoder if config.place_relu else LinearHeatmapDecoder
+        self.place = nn.ModuleList(decoder(width, config.patch_size)
                                    for _ in range(config.arms))
         self.pick_to_place = (nn.ModuleList(nn.Linear(width, width) for _ in range(config.arms))
                               if config.place_conditioning == "pick" else None)
@@ -122,6 +151,8 @@ class DengModel(nn.Module):
         pads = torch.cat([no, text_pads.to(device),
                           torch.zeros(b, self.patches + 1, dtype=torch.bool, device=device),
                           no, ~valid], 1)  # True = a key no query may attend to
+        if self.config.fusion_block == "vit" and not bool(pads.any()):
+            pads = None  # the official transformer's unmasked attention, exactly
         fused = self.norm(self.fusion(torch.cat([text, image, graph], 1),
                                       src_key_padding_mask=pads))
         n = valid.shape[1]

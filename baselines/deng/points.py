@@ -42,15 +42,22 @@ def cloth_points(depth: np.ndarray, mask: np.ndarray, camera: Camera) -> np.ndar
     return camera.pixel_to_world(uv, depth[rows, cols])
 
 
-def voxel_downsample(points: np.ndarray, voxel_size: float) -> np.ndarray:
+def voxel_downsample(points: np.ndarray, voxel_size: float, origin: str = "world"
+                     ) -> np.ndarray:
     """One point per occupied voxel of side `voxel_size`: the mean of the points in it,
-    ordered by the voxel's integer grid key."""
+    ordered by the voxel's integer grid key. `origin` "world" puts the cells at multiples
+    of voxel_size; "min_bound" starts them half a voxel below the cloud's minimum, as
+    open3d's `voxel_down_sample` does (the official code's)."""
     if voxel_size <= 0:
         raise ValueError(f"voxel_size must be positive (got {voxel_size})")
     points = np.asarray(points, np.float64).reshape(-1, 3)
     if len(points) == 0:
         return points
-    grid = np.floor(points / voxel_size).astype(np.int64)
+    if origin == "min_bound":
+        grid = np.floor((points - (points.min(axis=0) - voxel_size / 2)) / voxel_size)
+        grid = grid.astype(np.int64)
+    else:
+        grid = np.floor(points / voxel_size).astype(np.int64)
     grid -= grid.min(axis=0)
     extent = grid.max(axis=0) + 1
     # one integer per voxel, ordered as the (x, y, z) grid keys are (np.unique on rows is
@@ -62,16 +69,20 @@ def voxel_downsample(points: np.ndarray, voxel_size: float) -> np.ndarray:
     return sums / counts[:, None]
 
 
-def farthest_points(points: np.ndarray, count: int) -> np.ndarray:
-    """`count` points by farthest point sampling from the first one; every point (in
-    order) when there are no more than `count`."""
+def farthest_points(points: np.ndarray, count: int, start: int = 0,
+                    repeat: bool = False) -> np.ndarray:
+    """`count` points by farthest point sampling from point `start`. With no more than
+    `count` points: every point (in order), or with `repeat` `count` points all the same,
+    as the official `fps` (utils/graph.py) gives them: once every point is taken, every
+    distance is 0 and the argmax is the first point, taken again until `count`."""
     points = np.asarray(points, np.float64).reshape(-1, 3)
     if count < 1:
         raise ValueError(f"count must be at least 1 (got {count})")
-    if len(points) <= count:
+    if len(points) == 0 or (len(points) <= count and not repeat):
         return points.copy()
     chosen = np.zeros(count, np.int64)
-    nearest = np.sum((points - points[0]) ** 2, axis=1)
+    chosen[0] = start
+    nearest = np.sum((points - points[start]) ** 2, axis=1)
     for i in range(1, count):
         chosen[i] = int(np.argmax(nearest))
         nearest = np.minimum(nearest, np.sum((points - points[chosen[i]]) ** 2, axis=1))
@@ -79,10 +90,15 @@ def farthest_points(points: np.ndarray, count: int) -> np.ndarray:
 
 
 def graph_points(depth: np.ndarray, mask: np.ndarray, camera: Camera, voxel_size: float,
-                 num_points: int) -> np.ndarray:
-    """The (n <= num_points, 3) world points the graph is built on."""
-    return farthest_points(voxel_downsample(cloth_points(depth, mask, camera), voxel_size),
-                           num_points)
+                 num_points: int, voxel_origin: str = "world",
+                 rng: np.random.Generator | None = None, repeat: bool = False
+                 ) -> np.ndarray:
+    """The (n <= num_points, 3) world points the graph is built on; `rng` draws the
+    sampling's first voxel (the official code's random start), None starts at the first;
+    `repeat` fills num_points when there are fewer voxels (`farthest_points`)."""
+    voxels = voxel_downsample(cloth_points(depth, mask, camera), voxel_size, voxel_origin)
+    start = int(rng.integers(len(voxels))) if rng is not None and len(voxels) else 0
+    return farthest_points(voxels, num_points, start, repeat)
 
 
 def pad_points(points: np.ndarray, num_points: int) -> tuple[np.ndarray, np.ndarray]:
@@ -125,16 +141,21 @@ def snap_to_mask(uv: np.ndarray, mask: np.ndarray) -> np.ndarray:
     return centres[int(np.argmin(np.sum((centres - uv) ** 2, axis=1)))]
 
 
-def depth_channels(depth: np.ndarray, mask: np.ndarray, camera: Camera) -> np.ndarray:
-    """(2, H, W) float32 input of the depth ViT: the mask, and the masked height above the
-    table in centimetres.
+def depth_channels(depth: np.ndarray, mask: np.ndarray, camera: Camera,
+                   kind: str = "mask_height") -> np.ndarray:
+    """(C, H, W) float32 input of the depth ViT.
 
-    Deng et al. fed the masked depth normalised to [0, 1], where a cloth's relief is a
-    change of about 1 %; the camera looks straight down from `eye_height`, so the height
-    above the table is eye_height - depth exactly, and in centimetres a fold is a change
-    of about 1 at unit scale.
+    "mask_height" (ours, C = 2): the mask, and the masked height above the table in
+    centimetres. Deng et al. fed the masked depth, where a cloth's relief is a change of
+    about 1 %; the camera looks straight down from `eye_height`, so the height above the
+    table is eye_height - depth exactly, and in centimetres a fold is a change of about 1
+    at unit scale. "masked_depth" (the official code's, C = 1): the metric depth on the
+    cloth, 0 elsewhere (utils/dataset.py `preprocess`).
     """
     mask = np.asarray(mask, bool)
+    if kind == "masked_depth":
+        depth = np.asarray(depth, np.float64)
+        return np.where(mask & np.isfinite(depth), depth, 0.0).astype(np.float32)[None]
     height = (camera.eye_height - np.asarray(depth, np.float64)) * 100.0
     height = np.where(mask & np.isfinite(height), height, 0.0)
     return np.stack([mask.astype(np.float32), height.astype(np.float32)])

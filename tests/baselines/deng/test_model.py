@@ -151,8 +151,9 @@ def test_a_pretrained_graph_encoder_is_loaded_and_frozen(dg, tmp_path):
 
 
 @pytest.mark.parametrize("changes, message", [
-    ({"graph_encoder": "frozen"}, "graph_encoder must be one of end_to_end, pretrained"),
-    ({"graph_encoder": "pretrained"}, "needs graph_encoder_path"),
+    ({"graph_encoder": "vcd"}, "graph_encoder must be one of end_to_end, pretrained, frozen"),
+    ({"fusion_block": "perceiver"}, "fusion_block must be one of torch, vit"),
+    ({"depth_input": "rgb"}, "depth_input must be one of mask_height, masked_depth"),
     ({"text_train": "lora"}, "text_train must be one of frozen, full"),
     ({"arms": 2}, "acting with two arms is not implemented"),
     ({"pick_loss": "focal"}, "pick_loss must be one of bce, cross_entropy"),
