@@ -124,3 +124,14 @@ def test_the_paper_layout_runs_end_to_end(dg):
     assert torch.isfinite(loss)
     depth, mask = dg.square_cloth(60)
     assert policy.act(dg.observation(depth, mask)).right is not None
+
+
+def test_offline_paper_is_paper_without_downloads():
+    from dataclasses import asdict
+
+    from baselines.deng.config import CLIP_TEXT_CONFIG, offline_paper
+
+    offline, paper = asdict(offline_paper()), asdict(PRESETS["paper"])
+    changed = {k for k in paper if offline[k] != paper[k]}
+    assert changed == {"text_model", "text_config", "text_tokenizer", "graph_encoder"}
+    assert offline["text_config"] == CLIP_TEXT_CONFIG and offline["graph_encoder"] == "frozen"
