@@ -135,3 +135,56 @@ def test_offline_paper_is_paper_without_downloads():
     changed = {k for k in paper if offline[k] != paper[k]}
     assert changed == {"text_model", "text_config", "text_tokenizer", "graph_encoder"}
     assert offline["text_config"] == CLIP_TEXT_CONFIG and offline["graph_encoder"] == "frozen"
+
+
+class _Base:
+    """A DemoTorchDataset stand-in with one sample: `arrays_at` gives it shifted (the
+    epoch's augmentation), `arrays` as recorded."""
+
+    samples = ((0, 0, 0),)
+    seed, epoch = 0, 0
+
+    def __init__(self, depth, mask, pick_px):
+        self.recorded = {"depth": depth, "mask": mask, "pick_px": pick_px,
+                         "arm_active": np.array([False, True])}
+
+    def __len__(self):
+        return 1
+
+    def camera(self, d, e):
+        return Camera()
+
+    def arrays(self, index, transform=None):
+        return dict(self.recorded)
+
+    def arrays_at(self, index):
+        moved = dict(self.recorded)
+        moved["depth"] = np.roll(self.recorded["depth"], 30, axis=1)
+        moved["mask"] = np.roll(self.recorded["mask"], 30, axis=1)
+        moved["pick_px"] = self.recorded["pick_px"] + [30, 0]
+        return moved
+
+    def tensors(self, arrays):
+        return {}
+
+
+def test_unaugmented_graph_comes_from_the_recorded_frame(dg):
+    from baselines.deng.data import DengSamples, frame_points
+
+    depth, mask = dg.square_cloth(40)
+    base = _Base(depth, mask, np.array([[0, 0], [100.5, 100.5]], np.float32))
+    ours = DengSamples(base, TINY)[0]
+    official = DengSamples(base, replace(TINY, graph_augment="unaugmented"))[0]
+    recorded, _ = frame_points(depth, mask, Camera(), TINY)
+    moved, _ = frame_points(*(base.arrays_at(0)[k] for k in ("depth", "mask")), Camera(), TINY)
+    assert np.array_equal(official["points"].numpy(), recorded)
+    assert np.array_equal(ours["points"].numpy(), moved)
+    # the image moves either way
+    assert torch.equal(official["depth_input"], ours["depth_input"])
+    # the pick label: the recorded frame's point nearest the recorded pick
+    from baselines.deng.data import pick_target
+    from baselines.deng.points import nearest_point
+
+    target = pick_target(base.recorded["pick_px"][1], depth, Camera(), TINY)
+    valid = official["points_valid"].numpy()
+    assert int(official["pick_node"][1]) == nearest_point(recorded[valid], target)
