@@ -2,7 +2,8 @@
 (model.py), its loss (loss.py), its samples (data.py), and acting: one forward pass on
 the frame stacks (the current depth and the observation's subgoal frames, inputs.py),
 then the shared read-out (baselines/common/readout.py). The instruction is not read
-(Foldsformer is goal-conditioned)."""
+(Foldsformer is goal-conditioned). Weights saved by the official train.py are renamed by
+official.py."""
 
 from __future__ import annotations
 
@@ -14,9 +15,10 @@ from baselines.common.learner import Learner
 from baselines.common.readout import heatmap_actions, sigmoid_maps
 from baselines.foldsformer.config import FoldsformerConfig
 from baselines.foldsformer.data import FoldsformerSamples
-from baselines.foldsformer.inputs import observation_frames
+from baselines.foldsformer.inputs import config_observation_frames
 from baselines.foldsformer.loss import loss_function
 from baselines.foldsformer.model import FoldsformerModel
+from baselines.foldsformer.official import official_names
 from harness.types import Observation
 
 
@@ -27,8 +29,7 @@ def build_model(config: FoldsformerConfig, context_frames: int,
 
 def act(model: FoldsformerModel, config: FoldsformerConfig,
         observations: Sequence[Observation]):
-    frames, valid = observation_frames(observations, config.height_scale_m,
-                                       config.subgoal_slots)
+    frames, valid = config_observation_frames(observations, config)
     device = next(model.parameters()).device
     logits = model(torch.from_numpy(frames).to(device),
                    torch.from_numpy(valid).to(device)).float().cpu()
@@ -36,4 +37,5 @@ def act(model: FoldsformerModel, config: FoldsformerConfig,
 
 
 LEARNER = Learner(name="foldsformer", model=build_model, loss=loss_function, act=act,
-                  samples=FoldsformerSamples, reads_rgb=False)
+                  samples=FoldsformerSamples, reads_rgb=False,
+                  official=official_names)

@@ -1,6 +1,7 @@
 """Foldsformer's loss, the paper's: BCE of the pick heatmap plus BCE of the place heatmap
 against the shared Gaussian targets (sigma 5 px, baselines/common/heatmaps.py) of the
-acting (right) arm's labels."""
+acting (right) arm's labels. `target_centre="pixel"` (`paper`) puts each Gaussian's centre
+on its label's pixel, as the official make_gaussmap rounds the point to a pixel."""
 
 from __future__ import annotations
 
@@ -27,10 +28,18 @@ def loss_function(config: FoldsformerConfig) -> LossFn:
     def loss_fn(model: nn.Module, batch: dict[str, Any]) -> torch.Tensor:
         logits = forward_batch(model, batch)
         h, w = logits.shape[-2:]
-        targets = [gaussian_targets(batch[key][:, RIGHT].cpu(), h, w, config.sigma_px)
+        targets = [gaussian_targets(_centre(batch[key][:, RIGHT].cpu(), config), h, w,
+                                    config.sigma_px)
                    for key in ("pick_px", "place_px")]
         target = torch.stack(targets, 1).to(logits.device, logits.dtype)
         return (F.binary_cross_entropy_with_logits(logits[:, 0], target[:, 0])
                 + F.binary_cross_entropy_with_logits(logits[:, 1], target[:, 1]))
 
     return loss_fn
+
+
+def _centre(points: torch.Tensor, config: FoldsformerConfig) -> torch.Tensor:
+    """The Gaussians' centres: the labels, or their pixels' centres (target_centre)."""
+    if config.target_centre == "pixel":
+        return torch.floor(points) + 0.5
+    return points

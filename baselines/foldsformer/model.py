@@ -19,9 +19,18 @@ subgoal slot) are concatenated per patch, and two decoders, BiFold's 1x1-convolu
 heatmap head (baselines/common/decoder.py, the same layout as Foldsformer's: 1x1
 convolutions with x2 bilinear upsampling), give the pick and place logits at the input's
 resolution. Attention is torch's nn.MultiheadAttention.
+
+The `paper` preset computes the official code's network instead (docs/foldsformer.md,
+"Against the official code"): `block="official"` runs the official blocks on flat
+patch-major tokens (baselines/foldsformer/official_block.py) and reads out the first and
+last N tokens (`token_layout="official"`); `decoder_activation="none"` leaves the
+decoders' convolutions without activation, as the official Decoder; `weight_init=
+"official"` initialises as the official Encoder.
 """
 
 from __future__ import annotations
+
+import math
 
 import torch
 import torch.nn.functional as F
@@ -29,15 +38,9 @@ from torch import nn
 
 from baselines.common.decoder import HeatmapDecoder
 from baselines.foldsformer.config import FoldsformerConfig
+from baselines.foldsformer.official_block import OfficialBlock, drop_path, official_init
 
-
-def drop_path(x: torch.Tensor, rate: float, training: bool) -> torch.Tensor:
-    """Stochastic depth: each sample's residual (dim 0) dropped with probability `rate`,
-    the kept ones scaled by 1 / (1 - rate); the identity in eval mode or at rate 0."""
-    if rate == 0.0 or not training:
-        return x
-    keep = x.new_empty((x.shape[0],) + (1,) * (x.ndim - 1)).bernoulli_(1.0 - rate)
-    return x * keep / (1.0 - rate)
+__all__ = ["FoldsformerModel", "LinearHeatmapDecoder", "SpaceTimeBlock", "drop_path"]
 
 
 def _attention(width: int, heads: int, dropout: float) -> nn.MultiheadAttention:
@@ -87,6 +90,22 @@ class SpaceTimeBlock(nn.Module):
         return x + self._drop(self.mlp(self.mlp_norm(x)))
 
 
+class LinearHeatmapDecoder(HeatmapDecoder):
+    """HeatmapDecoder's convolutions with no activation between them (the official
+    Decoder: 1x1 convolutions and x2 bilinear upsampling only)."""
+
+    def forward(self, tokens: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
+        b, n, d = tokens.shape
+        g = math.isqrt(n)
+        x = tokens.transpose(1, 2).reshape(b, d, g, g)
+        for conv in self.convs[:-1]:
+            x = F.interpolate(conv(x), scale_factor=2.0, mode="bilinear", align_corners=False)
+        x = self.convs[-1](x)
+        if tuple(x.shape[-2:]) != tuple(size):
+            x = F.interpolate(x, size=size, mode="bilinear", align_corners=False)
+        return x[:, 0]
+
+
 class FoldsformerModel(nn.Module):
     """forward(frames (B, 1 + S, H, W), frames_valid (B, S)) -> (B, 2, H, W) logits
     (pick, place) at the input's resolution."""
@@ -99,16 +118,24 @@ class FoldsformerModel(nn.Module):
         self.patches = self.grid**2
         self.patch_embed = nn.Conv2d(1, width, config.patch_size, stride=config.patch_size)
         self.position = nn.Parameter(torch.zeros(1, 1, self.patches, width))
-        self.time = nn.Parameter(torch.zeros(1, 1 + config.subgoal_slots, 1, width))
-        for p in (self.position, self.time):
-            nn.init.trunc_normal_(p, std=0.02)
+        self.time = nn.Parameter(torch.zeros(1, config.frames, 1, width))
+        official = config.weight_init == "official"
+        for p in (self.position,) if official else (self.position, self.time):
+            nn.init.trunc_normal_(p, std=0.02)  # the official time embedding stays zero
         rates = torch.linspace(0.0, config.drop_path, config.layers).tolist()
-        self.blocks = nn.ModuleList(
-            SpaceTimeBlock(width, config.heads, config.mlp_ratio, config.dropout, rate)
-            for rate in rates)
+        if config.block == "official":
+            self.blocks = nn.ModuleList(OfficialBlock(config, rate) for rate in rates)
+        else:
+            self.blocks = nn.ModuleList(
+                SpaceTimeBlock(width, config.heads, config.mlp_ratio, config.dropout, rate)
+                for rate in rates)
+        if official:
+            official_init(self.blocks)
         self.norm = nn.LayerNorm(width)
-        self.pick = HeatmapDecoder(2 * width, config.patch_size)
-        self.place = HeatmapDecoder(2 * width, config.patch_size)
+        decoder = LinearHeatmapDecoder if config.decoder_activation == "none" \
+            else HeatmapDecoder
+        self.pick = decoder(2 * width, config.patch_size)
+        self.place = decoder(2 * width, config.patch_size)
 
     def tokens(self, frames: torch.Tensor) -> torch.Tensor:
         """(B, T, H, W) -> (B, T, N, width) embedded patches, resized to image_size."""
@@ -123,7 +150,7 @@ class FoldsformerModel(nn.Module):
             + self.time
 
     def forward(self, frames: torch.Tensor, frames_valid: torch.Tensor) -> torch.Tensor:
-        slots = self.config.subgoal_slots
+        slots = self.config.frames - 1
         if frames.ndim != 4 or frames.shape[1] != 1 + slots:
             raise ValueError(f"frames must be (B, {1 + slots}, H, W): the current frame and "
                              f"{slots} subgoal slots (got {tuple(frames.shape)})")
@@ -132,10 +159,29 @@ class FoldsformerModel(nn.Module):
             raise ValueError("every sample needs at least one subgoal frame")
         size = (int(frames.shape[-2]), int(frames.shape[-1]))
         x = self.tokens(frames)
-        for block in self.blocks:
-            x = block(x, ~valid)
-        x = self.norm(x)
         last = valid.long().sum(1)  # the final goal's slot (1-based among 1..S)
-        goal = x[torch.arange(x.shape[0], device=x.device), last]
-        features = torch.cat([x[:, 0], goal], -1)
+        if self.config.block == "official":
+            features = self._official_features(x, last)
+        else:
+            for block in self.blocks:
+                x = block(x, ~valid)
+            x = self.norm(x)
+            goal = x[torch.arange(x.shape[0], device=x.device), last]
+            features = torch.cat([x[:, 0], goal], -1)
         return torch.stack([self.pick(features, size), self.place(features, size)], 1)
+
+    def _official_features(self, x: torch.Tensor, last: torch.Tensor) -> torch.Tensor:
+        """(B, T, N, D) embedded frames -> (B, N, 2D) features through the official blocks
+        on patch-major tokens: the first and last N tokens as the official Encoder reads
+        them out (`token_layout="official"`), else the current frame's and the final
+        goal's tokens."""
+        b, t, n, d = x.shape
+        x = x.transpose(1, 2).reshape(b, n * t, d)
+        for block in self.blocks:
+            x = block(x, t)
+        x = self.norm(x)
+        if self.config.token_layout == "official":
+            return torch.cat([x[:, :n], x[:, -n:]], -1)
+        x = x.reshape(b, n, t, d)
+        goal = x[torch.arange(b, device=x.device), :, last]
+        return torch.cat([x[:, :, 0], goal], -1)
