@@ -258,7 +258,8 @@ def test_the_method_declares_usi_and_ut_not_applicable():
     method = FoldsformerMethod()
     assert set(method.not_applicable_splits) == {"usi", "ut"}
     assert all(method.not_applicable_splits.values())  # each with its reason
-    assert method.needs_training and method.batched and method.context_frames == 0
+    # the context reaches back to step 0 (the official layout's first frame), unread otherwise
+    assert method.needs_training and method.batched and method.context_frames == 3
     assert method.default_preset == "small" and set(method.presets) == {"tiny", "small",
                                                                        "paper"}
 
