@@ -24,6 +24,8 @@ from baselines.foldsformer.config import PRESETS  # noqa: E402
 from baselines.foldsformer.data import FoldsformerSamples  # noqa: E402
 from baselines.foldsformer.inputs import (  # noqa: E402
     heights,
+    masked_depth,
+    stretched,
 )
 from baselines.foldsformer.method import FoldsformerMethod  # noqa: E402
 from harness.cli import main  # noqa: E402
@@ -134,3 +136,34 @@ def test_the_checkpoint_acts_on_the_cloth_and_reads_the_subgoals(ff, run):
     assert obs.mask[int(v), int(u)]
     other = replace(obs, subgoals=obs.subgoals[::-1])
     assert (ff.logits_of(policy, other) - ff.logits_of(policy, obs)).abs().max() > 0
+
+
+def test_the_official_samples_augment_only_the_current_frame(run):
+    # the paper's inputs at the tiny size: masked depth, the episode's first frame ahead of
+    # the stretched subgoals, only the current frame and the labels augmented
+    config = replace(PRESETS["tiny"], **{k: getattr(PRESETS["paper"], k) for k in (
+        "frame_value", "depth_camera_m", "depth_quantum_m", "subgoal_layout",
+        "augment_frames")})
+    plain = FoldsformerSamples(DemoTorchDataset(run.dataset, context_frames=0,
+                                                with_subgoals=True, val_fraction=0), config)
+    moved = FoldsformerSamples(DemoTorchDataset(run.dataset, context_frames=0,
+                                                with_subgoals=True, val_fraction=0,
+                                                augment=True, seed=1), config)
+    value = lambda d: masked_depth(d, 1.0, config.depth_camera_m,  # noqa: E731
+                                   config.depth_quantum_m)
+    shifted = 0
+    for index in range(len(plain)):
+        a, b = plain[index], moved[index]
+        _, e, s = plain.base.samples[index]
+        episode = run.dataset.episode(e)
+        sequence = [episode.steps[0].depth, *episode.depth_after()]
+        assert a["frames"].shape == (config.frames, *sequence[0].shape)
+        assert a["frames_valid"].all()
+        for slot, k in enumerate(stretched(len(sequence), config.subgoal_slots + 1), 1):
+            assert np.array_equal(a["frames"][slot].numpy(), value(sequence[k]))
+        assert np.array_equal(a["frames"][0].numpy(), value(episode.steps[s].depth))
+        assert torch.equal(a["frames"][1:], b["frames"][1:])  # the subgoals never move
+        shifted += not torch.equal(a["frames"][0], b["frames"][0])
+        moved_by = (b["pick_px"] - a["pick_px"])[b["arm_active"]]
+        assert moved_by.abs().max() <= 5 + 0.1 * 112 + 1  # +-5 px and +-5 degrees
+    assert shifted
