@@ -194,6 +194,8 @@ def build_parser() -> argparse.ArgumentParser:
     table.add_argument("--floors", action="store_true", help="add the noop and random rows")
     table.add_argument("--layout", default="table1", help="table1 (default) or table4")
     table.add_argument("--out", type=Path, default=None, help="write the table to a file")
+    from harness.report.report_cli import add_parser as add_report_parser
+    add_report_parser(sub, DEFAULT_CACHE)
     from harness.compat.softgym.cli import add_parsers as add_softgym_parsers
     add_softgym_parsers(sub)
     return parser
@@ -562,6 +564,9 @@ def main(argv: list[str] | None = None) -> int:
             elif args.command == "chart":
                 from harness.report.charts import cmd_chart
                 cmd_chart(args)
+            elif args.command == "report":
+                from harness.report.report_cli import cmd_report
+                cmd_report(args, argv)
             elif args.command in ("export-softgym", "import-softgym"):
                 from harness.compat.softgym.cli import run as run_softgym
                 run_softgym(args)
