@@ -498,7 +498,8 @@ def test_latex_compiles_with_pdflatex(tmp_path: Path, capsys) -> None:
     """The real check where pdflatex is installed (texlive-latex-base and -recommended)."""
     pdflatex = shutil.which("pdflatex")
     if pdflatex is None:
-        pytest.skip("pdflatex is not installed; the structural check stands in for it")
+        pytest.skip("pdflatex is not installed (FOLD_HARNESS_CI_TEX=1 .ci/run installs it); "
+                    "the structural check stands in for it")
     for method, ok in (("oracle", 10), ("noop", 3), ("random", 1)):
         _run(tmp_path / "runs", method, "tshirt", dict.fromkeys(SPLITS, _episodes(ok, 10)))
     _run(tmp_path / "runs", "foldsformer", "corner", {"si": _episodes(7, 10)}, demos=100)
