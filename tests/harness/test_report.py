@@ -53,7 +53,7 @@ def test_html_table_spans_headers_escapes_and_marks_like_the_other_formats() -> 
 
 def _job(method: str, task: str, split: str) -> GifJob:
     return GifJob(method=method, task=task, split=split, seed=0, sim_preset="tiny",
-                  sim_config={}, size=64, checkpoint=None)
+                  sim_config={}, size=64, checkpoint=None, label=method)
 
 
 def test_gif_choices() -> None:
