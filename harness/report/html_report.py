@@ -162,7 +162,11 @@ def _training(run: RunProvenance, root: Path) -> str:
     t = run.training
     if t is None:
         return "--" if not run.checkpoint else "no training record found"
-    sittings = f" in {t.sittings} sittings" if t.sittings > 1 else ""
+    # an older training_timing.json kept one number, which a reuse overwrote
+    # (harness/protocol/timings.py, `record_training_sitting`)
+    sittings = (f" in {t.sittings} sittings" if t.sittings > 1 else
+                " (the last sitting only: an older training_timing.json)" if not t.sittings
+                else "")
     return (f"{escape(str(t.method_preset))} preset, {t.demos_per_task} demos/task, "
             f"{escape(_seconds(t.train_seconds))} on {escape(str(t.device))}{escape(sittings)}"
             f"<br><code>{escape(_relative(t.path, root))}</code>")
@@ -205,7 +209,9 @@ def provenance_section(runs: Sequence[RunProvenance], trainings: Sequence[Traini
                   f'<td class="text">{escape(_digest(t.dataset))}</td>'
                   f"<td>{t.demos_per_task}</td>"
                   f'<td class="text">{escape(_seconds(t.train_seconds))} on '
-                  f"{escape(str(t.device))}</td></tr>" for t in trainings]
+                  f"{escape(str(t.device))}"
+                  f"{'' if t.sittings else ' (last sitting only)'}</td></tr>"
+                  for t in trainings]
     return (table + "\n<h3>Trainings</h3>\n<table><thead><tr>"
             + "".join(f'<th scope="col">{h}</th>' for h in
                       ("Directory", "Method", "Preset", "Dataset", "Demos/task", "Time"))
