@@ -191,7 +191,12 @@ def build_parser() -> argparse.ArgumentParser:
                        help="95%% intervals: bootstrap (over episodes; the default) or wilson")
     table.add_argument("--compare", nargs=2, metavar=("A", "B"), default=None,
                        help="rows of A - B with a paired bootstrap interval over episodes")
-    table.add_argument("--floors", action="store_true", help="add the noop and random rows")
+    table.add_argument("--floors", action="store_true",
+                       help="show the noop and random rows even without their runs (as ?); "
+                            "with runs they always show")
+    table.add_argument("--pick", default="newest",
+                       help="two runs for one cell: newest (default; the footnotes name the "
+                            "run left out) or error")
     table.add_argument("--layout", default="table1", help="table1 (default) or table4")
     table.add_argument("--out", type=Path, default=None, help="write the table to a file")
     from harness.compat.softgym.cli import add_parsers as add_softgym_parsers

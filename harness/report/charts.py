@@ -28,7 +28,7 @@ from harness.report.intervals import (
     validate_interval,
     wilson_interval,
 )
-from harness.report.table_data import MeasuredCell, load_cells
+from harness.report.table_data import MeasuredCell, load_cells_and_dropped
 from harness.report.tables import SPLIT_TITLES, validate_rate
 from tasks.registry import TEST_SPLITS, list_tasks
 
@@ -172,9 +172,13 @@ def chart_cells(paths: list[Path], rate: str, interval: str) -> list[MeasuredCel
             raise ValueError(f"no {RESULTS}/ directory here; run from the repository root or "
                              "give summary.json paths")
         paths = [RESULTS]
-    cells = load_cells(paths, rate, with_outcomes=interval == "bootstrap")
+    cells, dropped = load_cells_and_dropped(paths, rate, with_outcomes=interval == "bootstrap")
     if not cells:
         raise ValueError(f"no summary.json found in {', '.join(str(p) for p in paths)}")
+    if dropped:  # the newest run of a cell wins, as in `harness table`, which footnotes them
+        older = sorted({str(run.dropped) for run in dropped})
+        print(f"chart: not shown, older than another run of the same cells: "
+              f"{', '.join(older)}", file=sys.stderr)
     return cells
 
 

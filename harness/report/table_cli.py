@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 from harness.report.intervals import validate_interval
-from harness.report.table_data import load_cells, load_not_applicable
+from harness.report.table_data import dropped_notes, load_cells_and_dropped, load_not_applicable
 from harness.report.table_render import FORMATS, render
 from harness.report.tables import TableOptions, results_table, validate_layout, validate_rate
 
@@ -46,15 +46,17 @@ def table_text(args: argparse.Namespace) -> str:
     if args.ci is not None:
         validate_interval(args.ci)
     compare = tuple(args.compare) if args.compare else None
-    cells = load_cells(_inputs(list(args.paths)), args.rate,
-                       with_outcomes=args.ci == "bootstrap" or compare is not None)
+    cells, dropped = load_cells_and_dropped(
+        _inputs(list(args.paths)), args.rate,
+        with_outcomes=args.ci == "bootstrap" or compare is not None, pick=args.pick)
     not_applicable = load_not_applicable(_inputs(list(args.paths)))
     published = _published(RESULTS) if args.published else None
     if not cells and not not_applicable and published is None:
         raise ValueError("no summary.json found in "
                          f"{', '.join(str(p) for p in _inputs(list(args.paths)))}")
     options = TableOptions(layout=args.layout, rate=args.rate, interval=args.ci,
-                           floors=args.floors, published=published, compare=compare,
+                           floors=args.floors, dropped=dropped_notes(dropped),
+                           published=published, compare=compare,
                            not_applicable=not_applicable)
     return render(results_table(cells, options), args.format)
 

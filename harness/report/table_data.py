@@ -189,11 +189,46 @@ def physics_of(summary: dict) -> str | None:
     return parameters_digest(key)[:8] if isinstance(key, dict) else None
 
 
-def load_cells(paths: Sequence[Path], rate: str, with_outcomes: bool = False
-               ) -> list[MeasuredCell]:
-    """The cells of every summary under `paths`; two runs for one cell are refused, since
-    a table that silently picked one would not say which it shows."""
+# how `harness table` chooses between two runs of one cell (--pick)
+PICKS = ("newest", "error")
+
+
+@dataclass(frozen=True)
+class DroppedRun:
+    """A run whose cell another run also covers: `shown` is the newer one, which the table
+    shows, so a footnote can say which number was left out and where it is."""
+
+    method: str
+    task: str
+    split: str
+    shown: Path
+    dropped: Path
+
+
+def validate_pick(pick: str) -> str:
+    if pick not in PICKS:
+        raise ValueError(f"unknown --pick {pick!r}; valid choices: {', '.join(PICKS)}")
+    return pick
+
+
+def _written_ns(source: Path) -> tuple[int, str]:
+    """When a run's summary was last written (each resumed `harness eval` rewrites it), and
+    its path to break a tie the same way on every machine."""
+    return (source / SUMMARY).stat().st_mtime_ns, str(source)
+
+
+def load_cells_and_dropped(paths: Sequence[Path], rate: str, with_outcomes: bool = False,
+                           pick: str = "newest"
+                           ) -> tuple[list[MeasuredCell], list[DroppedRun]]:
+    """The cells of every summary under `paths`, one run per cell, and the runs left out.
+
+    Two runs for one cell (the quickstart's one-task run and a later `--task all` into
+    another directory, say) are an ordinary result of following the README, so by default
+    the newest summary wins and the caller footnotes the other; `pick="error"` refuses
+    them instead, for a table that must rest on exactly the runs given."""
+    validate_pick(pick)
     cells: dict[tuple, MeasuredCell] = {}
+    dropped: list[tuple[tuple, Path]] = []  # (cell key, the run left out)
     for path in find_summaries(paths):
         summary = load_summary(path)
         # read even when no interval needs them: reading checks their digest chain
@@ -202,12 +237,42 @@ def load_cells(paths: Sequence[Path], rate: str, with_outcomes: bool = False
         for cell in summary_cells(summary, path.parent, rate,
                                   records if with_outcomes else None):
             key = (cell.method, cell.task, cell.split, cell.demos, cell.learned)
-            if key in cells:
+            other = cells.get(key)
+            if other is None:
+                cells[key] = cell
+                continue
+            if pick == "error":
                 raise ValueError(f"two runs for {cell.method} on {cell.task} {cell.split}: "
-                                 f"{cells[key].source} and {cell.source}; give the paths "
-                                 "of one")
-            cells[key] = cell
-    return list(cells.values())
+                                 f"{other.source} and {cell.source}; give the paths of one, "
+                                 "or --pick newest")
+            old, new = sorted((other, cell), key=lambda c: _written_ns(c.source))
+            cells[key] = new
+            dropped.append((key, old.source))
+    # named against the run finally shown, which is the newest of three or more too
+    return list(cells.values()), [DroppedRun(key[0], key[1], key[2], cells[key].source, source)
+                                  for key, source in dropped]
+
+
+def load_cells(paths: Sequence[Path], rate: str, with_outcomes: bool = False,
+               pick: str = "newest") -> list[MeasuredCell]:
+    """The cells of every summary under `paths`, the newest run of each cell
+    (`load_cells_and_dropped` says which runs were left out)."""
+    return load_cells_and_dropped(paths, rate, with_outcomes, pick)[0]
+
+
+def dropped_notes(dropped: Sequence[DroppedRun]) -> tuple[str, ...]:
+    """One footnote per run left out: its cells and the newer run shown instead."""
+    by_pair: dict[tuple[Path, Path], dict[tuple[str, str], list[str]]] = {}
+    for run in dropped:
+        cells = by_pair.setdefault((run.dropped, run.shown), {})
+        cells.setdefault((run.method, run.task), []).append(run.split)
+    notes = []
+    for (old, new), cells in by_pair.items():
+        what = "; ".join(f"{method} on {task} {', '.join(splits)}"
+                         for (method, task), splits in cells.items())
+        notes.append(f"Not shown: {old} ({what}), an older run of cells that the newer "
+                     f"{new} also covers (--pick error refuses two runs for one cell)")
+    return tuple(notes)
 
 
 def load_not_applicable(paths: Sequence[Path]) -> frozenset[tuple[str, str, str]]:

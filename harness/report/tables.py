@@ -89,7 +89,7 @@ PUBLISHED_KEYS = {"table1": "table1_unimanual_success_percent",
                   "table4": "table4_ablations_1000_demos_success_percent"}
 TABLE4_DEMOS = 1000  # the paper's Table IV: 1000 demonstrations per task
 REFERENCES = ("oracle",)  # shown, never ranked: the oracle replays the reference
-FLOORS = ("noop", "random")  # shown with --floors, never ranked
+FLOORS = ("noop", "random")  # shown whenever their runs are there, never ranked
 # methods that cannot be run on a split: Foldsformer is goal-image conditioned, it reads
 # no instruction (the paper's Table I lists it only under seen instructions); shown so
 # even with no run of it. A run's summary.json also says which splits did not apply
@@ -118,7 +118,11 @@ class TableOptions:
     layout: str = "table1"
     rate: str = DEFAULT_RATE
     interval: str | None = None  # harness.report.intervals.INTERVALS, or no intervals
+    # the floors' rows show whenever their runs are there (a method's number means little
+    # beside no floor, README "Floors"); True shows them even without runs, as `?` rows
     floors: bool = False
+    # footnotes of runs left out for a newer run of the same cell (table_data.dropped_notes)
+    dropped: tuple[str, ...] = ()
     published: dict | None = None  # the contents of published-results.json
     compare: tuple[str, str] | None = None
     # (method, task, split) the summaries mark not applicable (table_data.load_not_applicable)
@@ -173,8 +177,8 @@ def _column_path(column: _Column, options: TableOptions, learned: bool) -> tuple
 
 
 def _methods(cells: list[MeasuredCell], options: TableOptions) -> list[str]:
-    """Paper methods first (in the paper's order), then other methods, then the oracle and,
-    with --floors, the floors."""
+    """Paper methods first (in the paper's order), then other methods, then the oracle and
+    the floors (with --floors, the floors' rows even where they have no run)."""
     measured = {c.method for c in cells}
     paper = PAPER_ORDER[options.layout]
     published = set()
@@ -186,8 +190,7 @@ def _methods(cells: list[MeasuredCell], options: TableOptions) -> list[str]:
     others = sorted(shown - set(paper) - set(REFERENCES) - set(FLOORS))
     methods = [m for m in paper if m in shown] + others
     methods += [m for m in REFERENCES if m in shown]
-    if options.floors:
-        methods += [m for m in FLOORS if m in shown]
+    methods += [m for m in FLOORS if m in shown or options.floors]
     return methods
 
 
@@ -432,6 +435,7 @@ def _footnotes(context: _Context, options: TableOptions, warned: dict[str, str]
     else:
         notes += [f"{marker}: {text}." for text, marker in context.provenances.items()]
     notes += [f"{key}: {text}; not ranked." for text, key in warned.items()]
+    notes += [f"{note}." for note in options.dropped]
     if options.compare is not None:
         a, b = options.compare
         paired = CAPTIONS["bootstrap"].replace("over episodes", "over episode pairs")

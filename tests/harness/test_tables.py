@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
 import re
 import shutil
 import subprocess
@@ -218,11 +219,66 @@ def test_scripted_methods_under_every_demo_count(tmp_path: Path, capsys) -> None
     assert "Corner any" in _table(capsys, str(only)).splitlines()[0]
 
 
-def test_floors_only_on_request(tmp_path: Path, capsys) -> None:
+def test_floors_show_whenever_their_runs_are_there(tmp_path: Path, capsys) -> None:
     _run(tmp_path, "oracle", "corner", {"si": _episodes(10, 10)})
     _run(tmp_path, "random", "corner", {"si": _episodes(1, 10)})
-    assert "random (floor)" not in _table(capsys, str(tmp_path))
-    assert "random (floor)" in _table(capsys, str(tmp_path), "--floors")
+    si = {row[0]: row[1:] for row in _rows(_table(capsys, str(tmp_path)))["Seen instructions"]}
+    assert si["random (floor)"][0] == "10.0"
+    assert "noop (floor)" not in si  # no run of it: no row
+    # --floors shows a floor without a run too, as a missing row
+    si = {row[0]: row[1:]
+          for row in _rows(_table(capsys, str(tmp_path), "--floors"))["Seen instructions"]}
+    assert si["noop (floor)"] == ["?"] * len(TASKS)
+    assert si["random (floor)"][0] == "10.0"
+
+
+def _aged(run: Path, seconds: int) -> Path:
+    """Date a run's summary.json `seconds` after the epoch (what --pick newest compares)."""
+    os.utime(run / "summary.json", (seconds, seconds))
+    return run
+
+
+def test_two_runs_for_one_cell_the_newest_wins_and_the_other_is_footnoted(
+        tmp_path: Path, capsys) -> None:
+    # the quickstart's one-task run, then `--task all` into another directory
+    old = _aged(_run(tmp_path, "oracle", "half", {"si": _episodes(2, 2), "ut": _episodes(2, 2)},
+                     name="oracle-half-tiny"), 1_000)
+    new = _aged(_run(tmp_path / "all", "oracle", "half", {"si": _episodes(1, 2),
+                                                          "ut": _episodes(1, 2)},
+                     name="half"), 2_000)
+    text = _table(capsys, str(tmp_path))
+    si = {row[0]: row[1:] for row in _rows(text)["Seen instructions"]}
+    assert si["oracle (reference)"][TASKS.index("half")] == "50.0"  # the newer run's
+    note = [line for line in text.splitlines() if line.startswith("- Not shown")]
+    assert note == [f"- Not shown: {old} (oracle on half si, ut), an older run of cells that "
+                    f"the newer {new} also covers (--pick error refuses two runs for one "
+                    "cell)."]
+    _aged(old, 3_000)  # rerun: now it is the newest
+    si = {row[0]: row[1:] for row in _rows(_table(capsys, str(tmp_path)))["Seen instructions"]}
+    assert si["oracle (reference)"][TASKS.index("half")] == "100.0"
+
+
+def test_pick_error_refuses_two_runs_for_one_cell(tmp_path: Path, capsys) -> None:
+    _run(tmp_path, "oracle", "half", {"si": _episodes(2, 2)}, name="a")
+    _run(tmp_path, "oracle", "half", {"si": _episodes(1, 2)}, name="b")
+    assert main(["table", str(tmp_path), "--pick", "error"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert "two runs for oracle on half si" in err and "--pick newest" in err
+    assert main(["table", str(tmp_path), "--pick", "oldest"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "'oldest'" in err and "newest, error" in err
+
+
+def test_chart_draws_the_newest_of_two_runs_for_one_cell(tmp_path: Path, capsys) -> None:
+    pytest.importorskip("matplotlib")
+    from harness.report.charts import chart_cells
+
+    _aged(_run(tmp_path, "oracle", "half", {"si": _episodes(2, 2)}, name="a"), 1_000)
+    _aged(_run(tmp_path, "oracle", "half", {"si": _episodes(1, 2)}, name="b"), 2_000)
+    (cell,) = chart_cells([tmp_path], "success_rate", "wilson")
+    assert cell.source == (tmp_path / "b").resolve() and cell.value == 0.5
+    assert str((tmp_path / "a").resolve()) in capsys.readouterr().err
 
 
 def test_provenance_says_which_runs(tmp_path: Path, capsys) -> None:
