@@ -549,6 +549,9 @@ def main(argv: list[str] | None = None) -> int:
         from harness.util.progress import progress_hidden
 
         with signals_raise(), progress_hidden(getattr(args, "no_progress", False)):
+            if args.command in ("train", "eval", "run", "render") and args.method:
+                from harness.methods.extras import check_learning_extra
+                check_learning_extra(args.method)
             if args.command == "list":
                 cmd_list()
             elif args.command == "demos":
@@ -580,6 +583,14 @@ def main(argv: list[str] | None = None) -> int:
         return _stdout_closed()
     except (ValueError, DatasetError) as err:
         print(f"harness: error: {err}", file=sys.stderr)
+        return 2
+    except ImportError as err:  # a learned method's extra not installed: one line, no traceback
+        from harness.methods.extras import learning_extra_line, missing_learning_module
+
+        if (module := missing_learning_module(err)) is None:
+            raise
+        print(f"harness: error: {learning_extra_line(getattr(args, 'method', '?'), module)}",
+              file=sys.stderr)
         return 2
     except OSError as err:  # the environment (disk, permissions), not a bug: one line
         where = f"{err.filename}: " if err.filename else ""

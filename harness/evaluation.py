@@ -25,6 +25,7 @@ from harness.data.manifest import file_digest
 from harness.executors import Executor, get_executor
 from harness.methods.base import Method, declared_subgoals
 from harness.methods.config import resolve_config
+from harness.methods.extras import learning_extra_line, missing_learning_module
 from harness.methods.registry import get_method
 from harness.protocol.episodes import (
     RolloutResult,
@@ -325,6 +326,8 @@ def _check_method(config: EvalConfig) -> None:
     try:
         make()
     except Exception as err:
+        if (module := missing_learning_module(err)) is not None:
+            raise ValueError(learning_extra_line(name, module)) from err
         raise ValueError(f"method {name!r} {what}: {type(err).__name__}: "
                          f"{' '.join(str(err).split())}") from err
 
