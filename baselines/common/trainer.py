@@ -356,8 +356,9 @@ def train(model: torch.nn.Module, loss_fn: LossFn, train_dataset: Dataset,
                         scaler=scaler if scaler.is_enabled() else None)
         start_epoch = resumed_from = info.epoch
         history = list(info.extra.get("history", []))
-    elif resume:
-        print(f"note: no checkpoint in {last}; training from scratch", file=sys.stderr)
+        print(f"training: resuming after epoch {info.epoch} of {config.epochs} ({last})",
+              file=sys.stderr)
+    # a fresh start says nothing: "no checkpoint" read like an error on every first run
 
     train_gen, val_gen = torch.Generator(), torch.Generator()
     train_loader = _loader(train_dataset, config, True, device, train_gen, collate_fn)

@@ -197,7 +197,7 @@ def test_an_interrupted_training_names_its_last_epoch_and_resumes(tmp_path, shar
     assert proc.wait(timeout=60) == 130
     epoch = json.loads(state.read_text())["epoch"]
     assert 1 <= epoch < EPOCHS
-    last = err.read_text().splitlines()[-1]  # after the trainer's "training from scratch"
+    last = err.read_text().splitlines()[-1]
     assert last == (f"harness: interrupted; training is saved after epoch {epoch} in {out}; "
                     "rerun the same command to resume")
     assert "Traceback" not in err.read_text()

@@ -122,6 +122,16 @@ def test_progress_bar_and_determinism_setting_restored(tmp_path, capsys):
     assert not torch.are_deterministic_algorithms_enabled()
 
 
+def test_a_fresh_training_prints_nothing_and_a_resume_says_where_it_goes_on(tmp_path,
+                                                                            capsys):
+    _run(tmp_path, replace(CONFIG, epochs=1), resume=True)  # as `harness train` asks
+    assert capsys.readouterr().err == ""
+    _, result = _run(tmp_path, resume=True)
+    assert result.resumed_from == 1
+    assert capsys.readouterr().err.splitlines() == [
+        f"training: resuming after epoch 1 of 2 ({tmp_path / 'checkpoints' / 'last'})"]
+
+
 def test_resume_refuses_other_data_or_config_in_one_line(tmp_path):
     _run(tmp_path, replace(CONFIG, epochs=1))
     train_ds, val_ds = _data()
