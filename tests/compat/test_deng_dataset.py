@@ -91,6 +91,64 @@ def test_round_trip_through_all_pkl(tmp_path, with_done, task) -> None:
     assert_same_pickles(export_deng(back, with_done=with_done), exported)
 
 
+def _episode_shapes(dataset: DemoDataset) -> list[list[str]]:
+    """Each episode's step instructions, in dataset order."""
+    return [[s.instruction for s in e.steps] for e in dataset.episodes()]
+
+
+def test_done_samples_give_the_episodes_back(tmp_path) -> None:
+    """A done sample closes a step group, not an episode; the import joins the groups whose
+    frames follow on. Half seed 1's three steps come back as one episode, and seed 0's
+    held-out last step (not in the file) ends its episode after the multi pair."""
+    ours = synthetic_dataset(tmp_path / "ours")
+    path = write_deng_pickle(export_deng(ours, with_done=True), tmp_path / "All_2.pkl")
+    back = DemoDataset(import_deng(path, tmp_path / "back", camera=Camera(width=W, height=H)))
+    first, second = ours.episodes()
+    assert _episode_shapes(back) == [[s.instruction for s in first.steps[:2]],
+                                     [s.instruction for s in second.steps]]
+    episodes = list(back.episodes())
+    assert [e.cloth["primitives"] for e in episodes] == [["multi"] * 2,
+                                                         ["multi"] * 2 + ["single"]]
+    assert all(e.cloth["final_frame_known"] for e in episodes)
+    assert np.array_equal(episodes[0].final_rgb, first.steps[2].rgb)  # what the pair left
+    assert np.array_equal(episodes[1].final_rgb, second.final_rgb)
+    # without done samples the file says nothing of episodes: one sample, one episode
+    plain = write_deng_pickle(export_deng(ours), tmp_path / "plain.pkl")
+    assert [len(e) for e in _episode_shapes(DemoDataset(import_deng(
+        plain, tmp_path / "plain", camera=Camera(width=W, height=H))))] == [1] * 5
+
+
+@pytest.mark.slow
+def test_a_real_two_episode_dataset_comes_back_as_two_episodes(tmp_path) -> None:
+    """`harness demos` on the tiny cloth, exported and imported with --with-done: the
+    episodes, their steps, frames and final frames as they were (in FleX's depth)."""
+    from harness.demos import DemoConfig, generate_demos
+
+    demos = tmp_path / "demos"
+    generate_demos(DemoConfig(task="half", episodes=2, seed=1, sim_preset="tiny",
+                              cache_dir=tmp_path / "cache", progress=False, workers=2,
+                              out=demos))
+    pkl = tmp_path / "All_2.pkl"
+    assert main(["export-softgym", "--dataset", str(demos), "--out", str(pkl),
+                 "--with-done"]) == 0
+    assert main(["import-softgym", "--pkl", str(pkl), "--out", str(tmp_path / "back"),
+                 "--task", "half"]) == 0
+    ours, back = DemoDataset(demos), DemoDataset(tmp_path / "back")
+    assert len(ours) == len(back) == 2
+    assert _episode_shapes(back) == _episode_shapes(ours)
+    for a, b in zip(ours.episodes(), back.episodes(), strict=True):
+        assert [s.training for s in a.steps] == [True] * 3  # seeds 1, 2: no held-out step
+        for x, y in zip(a.steps, b.steps, strict=True):
+            assert np.array_equal(x.rgb, y.rgb) and np.array_equal(x.pick_px, y.pick_px)
+        assert np.array_equal(a.final_rgb, b.final_rgb)
+        assert np.array_equal(depth_to_uint8(flex_depth(a.final_depth, a.final_mask, 1.0)),
+                              depth_to_uint8(b.final_depth))
+    again = tmp_path / "again.pkl"
+    assert main(["export-softgym", "--dataset", str(tmp_path / "back"), "--out", str(again),
+                 "--with-done"]) == 0
+    assert_same_pickles(safe_load(again), safe_load(pkl))
+
+
 def test_cli_export_and_import(tmp_path, capsys) -> None:
     synthetic_dataset(tmp_path / "ours", seeds=(0,))
     pkl = tmp_path / "All_1.pkl"

@@ -9,10 +9,14 @@ go in. With `with_done`, a "single" step is followed by a done sample (pick = pl
 primitive are kept together and followed by one done sample.
 
 Export reads the step's primitive from the task's plan (tasks/, rebuilt from the episode's
-task, split and seed). Import groups samples into episodes: with done samples, each
-group of steps up to a done sample is one episode whose final frame is the done sample's;
-without them, each sample is an episode of its own whose final frame is unknown (its own
-frame is repeated, and the episode's `cloth` says so). Their format holds no particle
+task, split and seed). Import groups samples into episodes. A done sample closes a step
+group (a multi pair or one single step), not an episode, so with done samples the import
+joins the groups back into episodes: a group that starts from the frame the previous
+done sample shows (the cloth that step left) goes on that episode, and any other starts
+a new one, whose final frame is its last done sample's. Without them, nothing in the
+file says where an episode ends or what its last step left, so each sample is an
+episode of its own whose final frame is unknown (its own frame is repeated, and the
+episode's `cloth` says so). Their format holds no particle
 positions, masks, world points or task names: the import derives the mask from the depth
 as their loader does, the world points through the camera and depth as the harness does
 (harness/protocol/actions.py), and stores no vertices.
@@ -238,6 +242,28 @@ def _sample_groups(success: list) -> list[tuple[list[int], int | None]]:
     return [g for g in groups if g[0]]
 
 
+def _same_frame(data: dict[str, list], i: int, j: int) -> bool:
+    return (np.array_equal(data["depth"][i], data["depth"][j])
+            and ("rgbs" not in data or np.array_equal(data["rgbs"][i], data["rgbs"][j])))
+
+
+Group = tuple[list[int], int | None]  # (sample indices, the done sample closing them)
+
+
+def _episode_groups(data: dict[str, list]) -> list[list[Group]]:
+    """The step groups of each episode, in file order: a group continues the episode
+    whose last done sample shows its first frame (create_dataset.py writes the frame
+    after a step both as the done sample and as the next step's), else starts one."""
+    episodes: list[list[Group]] = []
+    for group in _sample_groups(list(data["success"])):
+        done = episodes[-1][-1][1] if episodes else None
+        if done is not None and _same_frame(data, done, group[0][0]):
+            episodes[-1].append(group)
+        else:
+            episodes.append([group])
+    return episodes
+
+
 def import_deng(path: str | Path, out: str | Path, camera: Camera | None = None,
                 task: str = IMPORTED_TASK, overwrite: bool = False) -> Path:
     """Write the `All_{n}.pkl` at `path` as a harness dataset at `out`."""
@@ -255,7 +281,8 @@ def import_deng(path: str | Path, out: str | Path, camera: Camera | None = None,
     parameters = {"source": IMPORTED_SOURCE, "file": Path(path).name, "task": task,
                   "samples": len(data["instruction"]), "camera": camera.to_dict()}
     with DatasetWriter(out, parameters, software_versions(), overwrite=overwrite) as writer:
-        for seed, (indices, done) in enumerate(_sample_groups(list(data["success"]))):
+        for seed, groups in enumerate(_episode_groups(data)):
+            indices = [i for group, _ in groups for i in group]
             steps = []
             for k, i in enumerate(indices):
                 rgb, depth, mask = frame(i)
@@ -267,11 +294,13 @@ def import_deng(path: str | Path, out: str | Path, camera: Camera | None = None,
                     instruction=str(data["instruction"][i]), subtask="", index=k,
                     training=True, rgb=rgb, depth=depth, mask=mask,
                     positions_before=np.zeros((0, 3)), positions_after=np.zeros((0, 3))))
+            done = groups[-1][1]
             final = frame(done if done is not None else indices[-1])
             writer.add_episode(DemoEpisode(
                 task=task, subtask="", split="train", seed=seed,
                 cloth={"source": IMPORTED_SOURCE, "final_frame_known": done is not None,
-                       "primitives": _imported_primitives(len(steps))},
+                       "primitives": [p for group, _ in groups
+                                      for p in _imported_primitives(len(group))]},
                 camera=camera.to_dict(), steps=tuple(steps), final_rgb=final[0],
                 final_depth=final[1], final_mask=final[2]))
     return Path(out)
