@@ -335,9 +335,11 @@ def _check_method(config: EvalConfig) -> None:
 def _check_config(method: Method, config: EvalConfig) -> None:
     """A learned method's config is checked by its config class (harness/methods/config.py:
     the keys, and the values its `__post_init__` checks), without building a model only to
-    discard it; any other method is built, since its `build` is where its config is read."""
+    discard it; any other method is built, since its `build` is where its config is read.
+    Keys are checked first for every method, so a key given to a method that declares no
+    config_class is refused here too, not passed to it unchecked."""
+    resolve_config(method, None, config.method_config)
     if method.needs_training and method.config_class is not None:
-        resolve_config(method, None, config.method_config)
         return
     make_policy(method, None, config.method_config, config.seed)
 

@@ -6,20 +6,28 @@ defaults) and `presets` (named instances: `tiny` for tests, `small` for real CPU
 with `--method-preset` and overrides fields with `--method-config '{...}'`; the resolved
 config is a plain JSON object, recorded in run.json, in the summary and in checkpoints.
 
-A method without `config_class` (a plugin written before typed configs) gets the
-`--method-config` object as it is, as before.
+A method that takes no options declares `config_class = NoConfig`. A method without
+`config_class` (a plugin written before typed configs) runs as before when no key is
+given, and a key given to it is refused in one line saying to declare its config: an
+undeclared key would otherwise be accepted in silence, and a misspelt option would run
+the wrong experiment (README "Methods and plugins").
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, fields, is_dataclass, replace
+from dataclasses import asdict, dataclass, fields, is_dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from harness.methods.base import Method
 
 PRESET_NAMES: tuple[str, ...] = ("tiny", "small", "paper")
+
+
+@dataclass(frozen=True)
+class NoConfig:
+    """The `config_class` of a method that takes no options: every key is refused."""
 
 
 def resolve_config(method: type[Method] | Method, preset: str | None,
@@ -34,7 +42,13 @@ def resolve_config(method: type[Method] | Method, preset: str | None,
         if preset is not None:
             raise ValueError(f"method {name!r} has no presets (it takes --method-config "
                              "only); drop --method-preset")
-        return dict(overrides)
+        if overrides:
+            raise ValueError(
+                f"method {name!r} declares no config_class, so its config key "
+                f"{sorted(overrides)[0]!r} cannot be checked; its plugin declares "
+                "`config_class`, a dataclass of the options it reads (or "
+                "harness.methods.config.NoConfig for none; README \"Methods and plugins\")")
+        return {}
     presets = method.presets
     if preset is None:
         base = presets.get(method.default_preset, cls()) if method.default_preset else cls()

@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 from harness.methods.base import Method, Policy
+from harness.methods.config import NoConfig
 from harness.methods.random_policy import SeededPolicy
 from harness.types import Action, Observation
 
@@ -27,6 +28,7 @@ class NoopPolicy(SeededPolicy):
 class Noop(Method):
     name = "noop"  # its key in harness/methods/registry.py BUILTIN_METHODS
     description = "the floor: picks a cloth pixel and places it on the same pixel"
+    config_class = NoConfig
 
     def build(self, config: dict[str, Any], seed: int) -> Policy:
         if config:

@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from harness.methods.base import Method, Policy, check_config_keys
+from harness.methods.config import NoConfig
 from harness.types import Action, Observation
 
 
@@ -44,6 +45,7 @@ class RandomPolicy(SeededPolicy):
 class Random(Method):
     name = "random"  # its key in harness/methods/registry.py BUILTIN_METHODS
     description = "uniform pick on the cloth mask, uniform place"
+    config_class = NoConfig
 
     def build(self, config: dict[str, Any], seed: int) -> Policy:
         check_config_keys("random", config, ())

@@ -180,14 +180,13 @@ def test_unusable_out_and_cache_are_one_line_errors(tmp_path, shared_cache, caps
     (["demos", "--episodes", "0"], "--episodes must be at least 1, got 0"),
     (["demos", "--workers", "-1"], "--workers must be at least 1, got -1"),
     (["eval", "--method", "random", "--method-config", '{"bogus": 1}'],
-     "method 'random' refused its config {\"bogus\": 1}: ValueError: unknown random config "
-     "['bogus']; valid keys: (none)"),
+     "unknown random config key 'bogus'; valid keys: (none)"),
     (["eval", "--method", "oracle", "--method-config", '{"bogus": 1}'],
      "unknown oracle config key 'bogus'; valid keys: pick_offset_m"),
     (["eval", "--method", "oracle", "--method-preset", "huge"],
      "unknown preset 'huge' for method 'oracle'; valid presets: (none)"),
     (["eval", "--method", "random", "--method-preset", "tiny"],
-     "method 'random' has no presets (it takes --method-config only); drop --method-preset"),
+     "unknown preset 'tiny' for method 'random'; valid presets: (none)"),
 ])
 def test_bad_counts_and_configs_are_refused_in_one_line(argv, message, tmp_path, capsys):
     """Counts below 1 and unknown config keys or presets are refused in one line, before

@@ -11,7 +11,7 @@ import pytest
 
 from harness.cli import main
 from harness.methods.base import Method, Policy
-from harness.methods.config import check_config_declaration, resolve_config
+from harness.methods.config import NoConfig, check_config_declaration, resolve_config
 from harness.types import Action
 
 
@@ -49,6 +49,59 @@ def test_unknown_presets_and_keys_are_one_line_errors(preset, overrides, message
     with pytest.raises(ValueError) as err:
         resolve_config(_Configured, preset, overrides)
     assert str(err.value) == message
+
+
+class _Undeclared(Method):
+    """A plugin written before typed configs: no config_class."""
+
+    name = "undeclared"
+
+    def build(self, config, seed) -> Policy:
+        return _Configured().build(config, seed)
+
+
+class _TakesNone(_Undeclared):
+    name = "takes_none"
+    config_class = NoConfig
+
+
+def test_a_method_without_config_class_runs_without_keys_and_refuses_any_key():
+    assert resolve_config(_Undeclared, None, {}) == {}  # as before: it still runs
+    with pytest.raises(ValueError) as err:
+        resolve_config(_Undeclared, None, {"pick_ofset_m": 0.1, "b": 2})
+    message = str(err.value)
+    assert "\n" not in message and "'b'" in message  # the first key, sorted
+    assert "declares no config_class" in message and "NoConfig" in message
+    with pytest.raises(ValueError, match="has no presets"):
+        resolve_config(_Undeclared, "tiny", {})
+
+
+def test_no_config_declares_that_a_method_takes_no_options():
+    check_config_declaration(_TakesNone)
+    assert resolve_config(_TakesNone, None, {}) == {}
+    with pytest.raises(ValueError) as err:
+        resolve_config(_TakesNone, None, {"width": 3})
+    assert str(err.value) == "unknown takes_none config key 'width'; valid keys: (none)"
+
+
+@pytest.mark.parametrize(("method", "config", "message"), [
+    ("centre", '{"jitter": 2}', "method 'centre' declares no config_class, so its config key "
+     "'jitter' cannot be checked"),
+    ("misbehaving", '{"mode": ["ok"]}',
+     "unknown misbehaving config key 'mode'; valid keys: modes"),
+])
+def test_installed_plugins_refuse_undeclared_keys_in_one_line(method, config, message,
+                                                              plugin_env, tmp_path):
+    out = tmp_path / "out"
+    done = subprocess.run(
+        [sys.executable, "-m", "harness.cli", "eval", "--method", method, "--method-config",
+         config, "--task", "corner", "--preset", "tiny", "--episodes", "1", "--out", str(out),
+         "--cache", str(tmp_path / "cache"), "--no-progress"],
+        capture_output=True, text=True, env=plugin_env, timeout=120)
+    assert done.returncode == 2
+    (line,) = done.stderr.strip().splitlines()
+    assert line.startswith("harness: error: " + message)
+    assert not out.exists()  # refused before any work
 
 
 def test_registration_refuses_a_config_that_cannot_be_written_as_json():

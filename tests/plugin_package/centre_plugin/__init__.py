@@ -4,6 +4,7 @@ image centre. It is found only through its `harness.methods` entry point."""
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -118,8 +119,16 @@ class MisbehavingPolicy(CentrePolicy):
         raise AssertionError(f"unknown mode {mode}")
 
 
+@dataclass(frozen=True)
+class MisbehavingConfig:
+    """The plugin's one option: what each call in an episode does, cycling."""
+
+    modes: tuple[str, ...] = ("ok",)
+
+
 class MisbehavingMethod(Method):
     description = "test plugin: refused actions and exceptions on purpose"
+    config_class = MisbehavingConfig  # declared, so a misspelt key is refused
 
     def build(self, config: dict, seed: int) -> Policy:
         return MisbehavingPolicy(list(config.get("modes", ["ok"])), seed)
