@@ -236,10 +236,19 @@ def validate_format(fmt: str) -> str:
 
 
 def format_of(path: Path, fmt: str | None) -> str:
-    """`fmt`, or the one the file name ends in (png when it names neither)."""
+    """The format the file name ends in, which `fmt` (when given) must agree with: a PNG
+    written as x.txt, or a GIF as x.png, would be opened as what its name says."""
+    suffix = path.suffix.lower()
+    named = suffix[1:] if suffix[1:] in FORMATS else None
     if fmt is not None:
-        return validate_format(fmt)
-    return "gif" if path.suffix.lower() == ".gif" else "png"
+        validate_format(fmt)
+    if named is None:
+        raise ValueError(f"--out {path}: unknown picture suffix {suffix or '(none)'!r}; "
+                         f"valid suffixes: {', '.join('.' + f for f in FORMATS)}")
+    if fmt is not None and fmt != named:
+        raise ValueError(f"--out {path} ends in {suffix} but --format is {fmt}; name it "
+                         f"{path.with_suffix('.' + fmt).name} or drop --format")
+    return named
 
 
 def save_picture(picture: EpisodePicture, path: str | Path, fmt: str = "png") -> Path:

@@ -23,6 +23,7 @@ from harness.report.pictures import (
     EpisodePicture,
     StepPicture,
     episode_columns,
+    format_of,
     save_picture,
     strip_image,
 )
@@ -118,6 +119,26 @@ def test_a_bad_picture_format_is_one_line(tmp_path, capsys):
                  "--out", str(tmp_path / "x.bmp")]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "'bmp'" in err and "gif" in err
+
+
+@pytest.mark.parametrize(("argv", "name", "says"), [
+    ([], "x.txt", "unknown picture suffix '.txt'; valid suffixes: .png, .gif"),
+    ([], "x", "unknown picture suffix '(none)'; valid suffixes: .png, .gif"),
+    (["--format", "png"], "x.txt", "unknown picture suffix '.txt'"),
+    (["--format", "gif"], "x.png", "ends in .png but --format is gif; name it x.gif"),
+])
+def test_an_out_suffix_that_is_no_picture_format_is_one_line(argv, name, says, tmp_path,
+                                                             capsys):
+    out = tmp_path / name
+    assert main(["render", "--task", "half", *argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and says in err and str(out) in err
+    assert not out.exists()  # refused before any simulation
+
+
+def test_the_out_suffix_names_the_format():
+    assert format_of(Path("a.PNG"), None) == "png"
+    assert format_of(Path("dir.v2/a.gif"), "gif") == "gif"
 
 
 @pytest.mark.parametrize("value", [{"pick": np.zeros((4, 4))}, {"pick": np.zeros(4),
