@@ -81,9 +81,11 @@ def _executor_options(parser: argparse.ArgumentParser) -> None:
                              "processes, the default) or ray (a Ray cluster, docs/ray.md; "
                              "pip install fold-harness[ray])")
     parser.add_argument("--ray-address", default=None,
-                        help="with --executor ray: the cluster to join (default auto, the "
-                             "one `ray start` runs on this machine; local: a Ray of this "
-                             "machine only; HOST:PORT or ray://HOST:PORT)")
+                        help="with --executor ray: the cluster to join (default: as "
+                             "ray.init() does, RAY_ADDRESS, else the one `ray start` runs on "
+                             "this machine, else a new Ray of this machine; auto: a running "
+                             "cluster only; local: a new Ray of this machine; HOST:PORT or "
+                             "ray://HOST:PORT)")
 
 
 def _executor(args: argparse.Namespace):

@@ -22,7 +22,9 @@ from typing import Any, Protocol
 from harness.protocol.episodes import RolloutResult, RolloutSpec
 
 EXECUTORS = ("local", "ray")
-DEFAULT_RAY_ADDRESS = "auto"  # the cluster that `ray start` runs on this machine
+# no --ray-address: Ray's own default (docs/ray.md), RAY_ADDRESS, else the cluster `ray
+# start` runs on this machine, else a Ray of this machine started for this run
+DEFAULT_RAY_ADDRESS: str | None = None
 RAY_INSTALL = "pip install fold-harness[ray]"
 
 
@@ -69,4 +71,4 @@ def get_executor(name: str = "local", ray_address: str | None = None) -> Executo
                          f"{RAY_INSTALL}") from err
     from harness.executors.ray_executor import RayExecutor
 
-    return RayExecutor.connect(ray_address or DEFAULT_RAY_ADDRESS)
+    return RayExecutor.connect(DEFAULT_RAY_ADDRESS if ray_address is None else ray_address)

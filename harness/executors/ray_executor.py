@@ -48,21 +48,27 @@ class RayExecutor:
     name = "ray"
 
     @classmethod
-    def connect(cls, address: str) -> RayExecutor:
+    def connect(cls, address: str | None) -> RayExecutor:
         """Join the cluster at `address` (Ray's own meanings: `auto`, `local`, HOST:PORT,
-        ray://HOST:PORT), once per process; a one-line ValueError when it cannot."""
+        ray://HOST:PORT), once per process; a one-line ValueError when it cannot.
+
+        None is what `ray.init()` does with no address: RAY_ADDRESS, else the cluster
+        `ray start` runs on this machine, else a new Ray of this machine only, so that
+        `--executor ray` works on a workstation with nothing started first."""
         if not ray.is_initialized():
-            # a Ray started here for this run only needs no dashboard (a dozen processes)
-            options = {"include_dashboard": False} if address == "local" else {}
+            # a Ray started here for this run only needs no dashboard (a dozen processes);
+            # Ray ignores the option when it joins a running cluster instead
+            options = {"include_dashboard": False} if address in (None, "local") else {}
             try:
                 ray.init(address=address, logging_level=logging.WARNING, **options)
             except Exception as err:  # every failure here is the environment's: one line
                 detail = " ".join(str(err).split())
+                where = ("start or join a Ray (no --ray-address)" if address is None
+                         else f"join a Ray cluster at --ray-address {address}")
                 raise ValueError(
-                    f"cannot join a Ray cluster at --ray-address {address} "
-                    f"({type(err).__name__}: {detail}); start one with `ray start --head` "
-                    "(docs/ray.md), or pass --ray-address local for a Ray of this machine "
-                    "only") from err
+                    f"cannot {where} ({type(err).__name__}: {detail}); start one with "
+                    "`ray start --head` (docs/ray.md), or pass --ray-address local for a "
+                    "Ray of this machine only") from err
         return cls()
 
     def default_workers(self) -> int:

@@ -190,6 +190,18 @@ def test_two_nodes_give_the_local_summary(cluster, local_runs, tmp_path, shared_
     _assert_matches(tmp_path / "out", local_runs["batched_centre"])
 
 
+def test_no_address_joins_the_cluster_ray_address_names(cluster, local_runs, tmp_path,
+                                                       shared_cache):
+    """No --ray-address: as `ray.init()`, the driver joins RAY_ADDRESS's cluster. Its two
+    one-CPU nodes both run episodes (a Ray started for the run would be one node)."""
+    env = {**cluster.env, "RAY_ADDRESS": cluster.address}
+    done = subprocess.run(_eval("random", tmp_path / "out", shared_cache, "--executor", "ray"),
+                          capture_output=True, text=True, env=env)
+    assert done.returncode == 0, done.stderr
+    assert f"ray: {TOTAL} episodes ran on 2 nodes" in done.stderr
+    _assert_matches(tmp_path / "out", local_runs["random"])
+
+
 def _episode_workers(marker: str) -> list[int]:
     """Ray workers of our cluster running an episode task now (Ray titles a busy worker
     `ray::<task name>`)."""
