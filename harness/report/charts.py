@@ -8,8 +8,9 @@ of records.jsonl), so a bar and its table cell always agree.
 
 Layout: one subplot per split; tasks along x in the registry's order (the paper's column
 order); within a task one bar per run label (the method, plus its demonstrations when it
-was trained). A cell with no run, or whose rate has nothing to average, has no bar: a gap,
-never a bar of height 0. What the table marks the chart marks too: a split with method
+was trained), in the legend's order and colour, each group centred on its task's tick.
+A cell with no run, or whose rate has nothing to average, has no bar, never a bar of
+height 0, and its group closes up. What the table marks the chart marks too: a split with method
 errors or diverged episodes has a hatched bar, an untrained run is labelled so.
 matplotlib is the optional extra `pictures` and is imported only when a chart is drawn.
 """
@@ -106,6 +107,16 @@ def _caption(cells: list[MeasuredCell], rate: str, interval: str, missing: int) 
     return " ".join(parts)
 
 
+def _group_slots(index: dict, labels: list[str], tasks: list[str], split: str
+                 ) -> list[list[int]]:
+    """Per task, the labels (by position) that have a bar in `split`: a group is laid out
+    from the bars it has, centred on its tick, so a task that only some runs reached
+    does not sit off its label (a missing bar is a gap at the group's end, not a hole)."""
+    return [[k for k, label in enumerate(labels)
+             if (cell := index.get((label, task, split))) is not None
+             and cell.value is not None] for task in tasks]
+
+
 def bar_chart(cells: list[MeasuredCell], rate: str, interval: str) -> Figure:
     """The figure (not yet saved): one subplot per split that has cells, grouped bars."""
     validate_rate(rate)
@@ -123,6 +134,7 @@ def bar_chart(cells: list[MeasuredCell], rate: str, interval: str) -> Figure:
     colours = [f"C{i % 10}" for i in range(len(labels))]
     missing_intervals = 0
     for ax, split in zip(axes, splits, strict=True):
+        slots = _group_slots(index, labels, tasks, split)
         for k, label in enumerate(labels):
             xs, heights, lows, highs, hatched = [], [], [], [], []
             for t, task in enumerate(tasks):
@@ -133,7 +145,8 @@ def bar_chart(cells: list[MeasuredCell], rate: str, interval: str) -> Figure:
                 if bounds is None:
                     missing_intervals += 1
                     bounds = (cell.value, cell.value)
-                xs.append(t - BAR_GROUP_WIDTH / 2 + (k + 0.5) * width)
+                present = slots[t]
+                xs.append(t + (present.index(k) - (len(present) - 1) / 2) * width)
                 heights.append(100 * cell.value)
                 lows.append(max(0.0, 100 * (cell.value - bounds[0])))  # rounding
                 highs.append(max(0.0, 100 * (bounds[1] - cell.value)))
@@ -147,6 +160,7 @@ def bar_chart(cells: list[MeasuredCell], rate: str, interval: str) -> Figure:
                     bar.set_hatch(HATCH)
         ax.set_title(SPLIT_TITLES.get(split, split))
         ax.set_xticks(range(len(tasks)), tasks)
+        ax.set_xlim(-0.5, len(tasks) - 0.5)  # every group its unit, none at the edge
         ax.set_ylim(0, 105)
         ax.grid(axis="y", alpha=0.3)
     axes[0].set_ylabel(f"{rate.replace('_', ' ')} (%)")

@@ -25,6 +25,8 @@ from PIL import Image, ImageDraw
 FORMATS = ("png", "gif")
 ACTED_COLOUR = (255, 110, 0)  # this episode's pick -> place
 REFERENCE_COLOUR = (0, 190, 255)  # the oracle's, in the reference episode
+OUTLINE_COLOUR = (0, 0, 0)  # around every arrow and ring, inside a halo (`_draw_arrow`)
+HALO_COLOUR = (255, 255, 255)
 HEAT_COLOURS = {"pick": (255, 30, 30), "place": (30, 80, 255)}
 TICK_COLOUR = (0, 150, 0)
 CROSS_COLOUR = (210, 0, 0)
@@ -68,19 +70,44 @@ class EpisodePicture:
     final_caption: str
 
 
-def _draw_arrow(draw: ImageDraw.ImageDraw, arrow: Arrow, colour: tuple[int, int, int]) -> None:
+def _arrow_layer(draw: ImageDraw.ImageDraw, arrow: Arrow, colour: tuple[int, int, int],
+                 grow: int) -> None:
+    """The arrow's shape in one colour, `grow` pixels wider on every side."""
     (pu, pv), (qu, qv) = arrow.pick, arrow.place
-    draw.line([(pu, pv), (qu, qv)], fill=colour, width=3)
+    draw.line([(pu, pv), (qu, qv)], fill=colour, width=3 + 2 * grow)
     length = math.hypot(qu - pu, qv - pv)
     if length > 1e-6:
         du, dv = (qu - pu) / length, (qv - pv) / length
         size = min(9.0, max(4.0, length / 2))
         base = (qu - size * du, qv - size * dv)
-        draw.polygon([(qu, qv), (base[0] - 0.6 * size * dv, base[1] + 0.6 * size * du),
-                      (base[0] + 0.6 * size * dv, base[1] - 0.6 * size * du)], fill=colour)
-    r = PICK_RADIUS
-    draw.ellipse([pu - r, pv - r, pu + r, pv + r], fill=colour, outline=(0, 0, 0))
-    draw.point((pu, pv), fill=colour)  # the pick pixel itself is the arrow's colour
+        head = [(qu, qv), (base[0] - 0.6 * size * dv, base[1] + 0.6 * size * du),
+                (base[0] + 0.6 * size * dv, base[1] - 0.6 * size * du)]
+        draw.polygon(head, fill=colour)
+        if grow:
+            draw.line([*head, head[0]], fill=colour, width=2 * grow + 1, joint="curve")
+    r = PICK_RADIUS + grow
+    draw.ellipse([pu - r, pv - r, pu + r, pv + r], fill=colour)
+
+
+def _draw_arrow(draw: ImageDraw.ImageDraw, arrow: Arrow, colour: tuple[int, int, int]) -> None:
+    """The arrow in `colour`, outlined in black inside a white halo.
+
+    The cloth's colours change with every episode (harness/sim/pybullet_render.py
+    `cloth_texture`: any saturated hue and its light accent), so no one arrow colour
+    stands out on all of them; a cyan arrow all but vanished on a cyan cloth. Over every
+    colour the texture draws, one of the three bands has a contrast ratio of at least
+    4.5 (tests/harness/test_pictures.py checks it)."""
+    for band, grow in ((HALO_COLOUR, 2), (OUTLINE_COLOUR, 1), (colour, 0)):
+        _arrow_layer(draw, arrow, band, grow)
+    draw.point(arrow.pick, fill=colour)  # the pick pixel itself is the arrow's colour
+
+
+def _draw_ring(draw: ImageDraw.ImageDraw, u: float, v: float, r: int,
+               colour: tuple[int, int, int]) -> None:
+    """A ring of `colour` with the arrows' black outline and white halo (`_draw_arrow`)."""
+    for band, grow, width in ((HALO_COLOUR, 2, 6), (OUTLINE_COLOUR, 1, 4), (colour, 0, 2)):
+        draw.ellipse([u - r - grow, v - r - grow, u + r + grow, v + r + grow], outline=band,
+                     width=width)
 
 
 def _draw_mark(draw: ImageDraw.ImageDraw, x: float, y: float, success: bool | None) -> None:
@@ -148,8 +175,7 @@ def heatmap_panel(step: StepPicture, which: str) -> Image.Image:
     panel, draw = _canvas(np.clip(blended, 0, 255).astype(np.uint8))
     if step.acted is not None:
         u, v = step.acted.pick if which == "pick" else step.acted.place
-        r = PICK_RADIUS + 2
-        draw.ellipse([u - r, v - r, u + r, v + r], outline=ACTED_COLOUR, width=2)
+        _draw_ring(draw, u, v, PICK_RADIUS + 2, ACTED_COLOUR)
     _caption(draw, h, w, f"{step.number}. {which} heatmap",
              f"{step.actor}'s {which} (ring: its chosen pixel)")
     return panel
@@ -185,7 +211,7 @@ def _legend(width: int) -> Image.Image:
     for i, (colour, text) in enumerate([(ACTED_COLOUR, "this episode's pick -> place"),
                                          (REFERENCE_COLOUR, "oracle's, reference episode")]):
         y = 3 + i * LINE_HEIGHT
-        draw.rectangle([4, y + 1, 14, y + 9], fill=colour)
+        draw.rectangle([4, y + 1, 14, y + 9], fill=colour, outline=OUTLINE_COLOUR)
         draw.text((19, y), text, fill="black")
     return band
 

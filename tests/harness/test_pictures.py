@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +26,7 @@ from harness.report.pictures import (
     episode_columns,
     format_of,
     save_picture,
+    step_panel,
     strip_image,
 )
 from harness.report.render_rollout import RenderRequest, checked_heatmaps, render_episode
@@ -62,6 +64,41 @@ def test_strip_has_a_panel_per_step_and_the_arrow_colours_at_the_picks():
         x = column * (SIZE + GAP)
         assert strip.getpixel((x + 10, LEGEND_HEIGHT + 12)) == ACTED_COLOUR
         assert strip.getpixel((x + 20, LEGEND_HEIGHT + 50)) == REFERENCE_COLOUR
+
+
+def _luminance(rgb: np.ndarray) -> np.ndarray:
+    """WCAG relative luminance of (..., 3) uint8 colours."""
+    c = np.asarray(rgb, dtype=np.float64) / 255.0
+    c = np.where(c <= 0.03928, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    return c @ np.array([0.2126, 0.7152, 0.0722])
+
+
+def _cloth_colours() -> np.ndarray:
+    """Every colour the simulator's cloth textures draw, over many episode seeds."""
+    from harness.sim.pybullet_render import cloth_texture
+
+    return np.unique(np.concatenate([cloth_texture(seed, 32).reshape(-1, 3)
+                                     for seed in range(100)]), axis=0)
+
+
+def test_arrows_stand_out_on_every_cloth_colour():
+    """Across each arrow, on a frame of any colour a cloth can have (the reference colour's
+    own cyan among them), some band has a contrast ratio of at least 4.5 with it."""
+    colours = _cloth_colours()
+    assert len(colours) > 300
+    worst = {}
+    for colour in colours:
+        rgb = np.broadcast_to(colour, (SIZE, SIZE, 3)).astype(np.uint8)
+        background = _luminance(colour)
+        for which in ("acted", "reference"):
+            arrow = Arrow((10.0, 30.0), (50.0, 30.0))
+            step = replace(_step(1), rgb=rgb, acted=arrow if which == "acted" else None,
+                           reference=arrow if which == "reference" else None)
+            across = np.asarray(step_panel(step))[22:39, 30]  # through the shaft
+            lum = _luminance(across)
+            ratio = (np.maximum(lum, background) + 0.05) / (np.minimum(lum, background) + 0.05)
+            worst[which] = min(worst.get(which, np.inf), float(ratio.max()))
+    assert worst["acted"] >= 4.5 and worst["reference"] >= 4.5, worst
 
 
 def test_heatmaps_add_two_panels_under_their_step():
@@ -193,6 +230,33 @@ def test_chart_has_a_bar_per_run_and_task_and_skips_missing_cells(tmp_path):
     out = tmp_path / "chart.png"
     assert main(["chart", str(tmp_path), "--ci", "wilson", "--out", str(out)]) == 0
     assert out.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_chart_groups_sit_centred_on_their_task_ticks(tmp_path):
+    """The quickstart's runs: the oracle on every task, the floors on half only. Each
+    group's bars are centred on its tick, and no tick sits at a panel's edge."""
+    for task in ("corner", "triangle", "half", "tshirt", "trousers"):
+        _summary(tmp_path, "oracle", task, {"si": 1.0, "ut": 1.0})
+    for method in ("noop", "random"):
+        _summary(tmp_path, method, "half", {"si": 0.0 if method == "noop" else 0.2})
+    figure = bar_chart(chart_cells([tmp_path], "success_rate", "wilson"), "success_rate",
+                       "wilson")
+    for ax in figure.axes:
+        ticks = {label.get_text(): position for label, position
+                 in zip(ax.get_xticklabels(), ax.get_xticks(), strict=True)}
+        groups: dict[int, list[float]] = {}
+        for patch in ax.patches:
+            centre = patch.get_x() + patch.get_width() / 2
+            groups.setdefault(round(centre), []).append(centre)
+        assert groups  # both panels have bars
+        for position, centres in groups.items():
+            assert np.mean(centres) == pytest.approx(position)  # on its tick
+        low, high = ax.get_xlim()
+        assert min(ticks.values()) - low == pytest.approx(0.5)
+        assert high - max(ticks.values()) == pytest.approx(0.5)
+    si = figure.axes[0]
+    assert len(si.patches) == 5 + 2 and sorted(
+        round(p.get_x() + p.get_width() / 2) for p in si.patches).count(2) == 3  # half
 
 
 def test_chart_marks_what_the_table_marks(tmp_path):
