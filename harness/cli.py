@@ -81,9 +81,11 @@ def _executor_options(parser: argparse.ArgumentParser) -> None:
                              "processes, the default) or ray (a Ray cluster, docs/ray.md; "
                              "pip install fold-harness[ray])")
     parser.add_argument("--ray-address", default=None,
-                        help="with --executor ray: the cluster to join (default auto, the "
-                             "one `ray start` runs on this machine; local: a Ray of this "
-                             "machine only; HOST:PORT or ray://HOST:PORT)")
+                        help="with --executor ray: the cluster to join (default: as "
+                             "ray.init() does, RAY_ADDRESS, else the one `ray start` runs on "
+                             "this machine, else a new Ray of this machine; auto: a running "
+                             "cluster only; local: a new Ray of this machine; HOST:PORT or "
+                             "ray://HOST:PORT)")
 
 
 def _executor(args: argparse.Namespace):
@@ -191,7 +193,12 @@ def build_parser() -> argparse.ArgumentParser:
                        help="95%% intervals: bootstrap (over episodes; the default) or wilson")
     table.add_argument("--compare", nargs=2, metavar=("A", "B"), default=None,
                        help="rows of A - B with a paired bootstrap interval over episodes")
-    table.add_argument("--floors", action="store_true", help="add the noop and random rows")
+    table.add_argument("--floors", action="store_true",
+                       help="show the noop and random rows even without their runs (as ?); "
+                            "with runs they always show")
+    table.add_argument("--pick", default="newest",
+                       help="two runs for one cell: newest (default; the footnotes name the "
+                            "run left out) or error")
     table.add_argument("--layout", default="table1", help="table1 (default) or table4")
     table.add_argument("--out", type=Path, default=None, help="write the table to a file")
     from harness.report.report_cli import add_parser as add_report_parser
@@ -546,6 +553,9 @@ def main(argv: list[str] | None = None) -> int:
         from harness.util.progress import progress_hidden
 
         with signals_raise(), progress_hidden(getattr(args, "no_progress", False)):
+            if args.command in ("train", "eval", "run", "render") and args.method:
+                from harness.methods.extras import check_learning_extra
+                check_learning_extra(args.method)
             if args.command == "list":
                 cmd_list()
             elif args.command == "demos":
@@ -580,6 +590,14 @@ def main(argv: list[str] | None = None) -> int:
         return _stdout_closed()
     except (ValueError, DatasetError) as err:
         print(f"harness: error: {err}", file=sys.stderr)
+        return 2
+    except ImportError as err:  # a learned method's extra not installed: one line, no traceback
+        from harness.methods.extras import learning_extra_line, missing_learning_module
+
+        if (module := missing_learning_module(err)) is None:
+            raise
+        print(f"harness: error: {learning_extra_line(getattr(args, 'method', '?'), module)}",
+              file=sys.stderr)
         return 2
     except OSError as err:  # the environment (disk, permissions), not a bug: one line
         where = f"{err.filename}: " if err.filename else ""
