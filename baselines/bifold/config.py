@@ -7,8 +7,8 @@ what trains on a 2-core CPU inside the time budget; `tiny` is for the tests, whi
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass, field, replace
+from typing import Any, ClassVar
 
 from baselines.common.options import (
     MINILM,
@@ -20,6 +20,24 @@ from baselines.common.options import (
 
 SIGLIP_BASE = "google/siglip-base-patch16-224"
 TRAIN_MODES = ("lora", "full", "frozen")
+
+# the choices of the options that select between this package's behaviour (first) and
+# the official code's (docs/bifold.md, "Against the official code")
+CHOICES: dict[str, tuple[str, ...]] = {
+    "fusion_block": ("torch", "official"),
+    "frame_class_tokens": ("one", "every_frame"),
+    "token_init": ("trunc_normal", "randn"),
+    "frame_positions": ("every_frame", "context"),
+    "context_mask": ("keys", "queries"),
+    "context_pad": ("oldest", "end"),
+    "decoder_activation": ("relu", "none"),
+    "loss_maps": ("mean", "sum"),
+    "loss_input": ("logits", "sigmoid"),
+    "background": ("rgb", "grey"),
+    "augment_draw": ("symmetric", "official"),
+    "augment_labels": ("with_image", "reversed"),
+    "readout": ("logits", "sigmoid"),
+}
 
 
 @dataclass(frozen=True)
@@ -36,7 +54,47 @@ class BiFoldConfig(TrainingOptions, FusionOptions, TextOptions):
     context_grad: False runs the context keyframes through the image tower without
     gradient (the current frame still trains it).
     fusion_dim: the fusion transformer's width; 0 means the image tower's hidden size.
+
+    The options below choose between this package's behaviour (each field's default,
+    what `small` and `tiny` and every older checkpoint compute) and the official code's
+    (what `paper` sets; docs/bifold.md, "Against the official code", cites each):
+    fusion_block: "torch" (torch's TransformerEncoderLayer, q/k/v with bias) or
+    "official" (baselines/common/fusion.py `PreNormTransformer`, bias-free q/k/v).
+    fusion_norm: a final LayerNorm on the fused current-frame tokens (theirs has none).
+    token_types: learned modality embeddings added to every token (text 0, images 1).
+    frame_class_tokens: "one" image class token before all frames, or "every_frame":
+    one before each context frame and before the current frame (the current frame's is
+    dropped before the decoders).
+    token_init: the class tokens' and positional embedding's initialisation:
+    "trunc_normal" (std 0.02) or "randn" (standard normal).
+    frame_positions: "every_frame" (a (H+1, N, D) embedding on the patch tokens of the
+    context and current frames) or "context" (one (1, H*(N+1), D) embedding over the
+    context frames' tokens, class tokens included; the current frame gets none).
+    context_mask: "keys" (padded context slots hidden as keys: no token attends to
+    them) or "queries" (their query rows masked, so they stay visible as keys: the
+    official code's mask; needs fusion_block "official").
+    mask_text_padding: hide the text's padding tokens as keys in the fusion.
+    context_pad: "oldest" (padded slots first, black) or "end" (filled slots first,
+    padded slots last and white: the official dummy frame, ones after normalisation).
+    decoder_activation: "relu" between the decoder's convolutions, or "none".
+    loss_maps: "mean" (one BCE averaged over both maps) or "sum" (pick BCE + place BCE).
+    loss_input: "logits" (BCE with logits) or "sigmoid" (torch's BCELoss on the sigmoid
+    maps, its log clamped at -100, so a saturated pixel gives no gradient).
+    background: "rgb" (the frames as rendered) or "grey": pixels off the cloth mask
+    painted 77 in the current and context frames, before any augmentation.
+    augment_draw: "symmetric" (angle and shifts from [-5, 5], 8 redraws, bilinear,
+    edge-repeated border) or "official" (each from [-5, 6), 5 redraws, nearest, the
+    border the official code's fill: 0 after normalisation, i.e. grey 127.5).
+    augment_labels: "with_image" (labels rotate with the images) or "reversed": the
+    labels rotate by the opposite angle, as the official processor's do (torchvision's
+    `affine` turns the image clockwise, its `_aug_pixel` the labels counter-clockwise).
+    readout: argmax of the "logits" or of the "sigmoid" maps (which tie at 1.0 once
+    saturated: the first pixel in row-major order wins).
     """
+
+    later_options: ClassVar[tuple[str, ...]] = (
+        *TrainingOptions.later_options, *CHOICES, "fusion_norm", "token_types",
+        "mask_text_padding")
 
     vision_model: str = SIGLIP_BASE
     vision_config: dict[str, Any] = field(default_factory=dict)
@@ -49,11 +107,32 @@ class BiFoldConfig(TrainingOptions, FusionOptions, TextOptions):
     lora_dropout: float = 0.01
     context_grad: bool = True
     fusion_dropout: float = 0.1
+    fusion_block: str = "torch"
+    fusion_norm: bool = True
+    token_types: bool = False
+    frame_class_tokens: str = "one"
+    token_init: str = "trunc_normal"
+    frame_positions: str = "every_frame"
+    context_mask: str = "keys"
+    mask_text_padding: bool = True
+    context_pad: str = "oldest"
+    decoder_activation: str = "relu"
+    loss_maps: str = "mean"
+    loss_input: str = "logits"
+    background: str = "rgb"
+    augment_draw: str = "symmetric"
+    augment_labels: str = "with_image"
+    readout: str = "logits"
 
     def __post_init__(self) -> None:
         super().__post_init__()
         for name in ("vision_train", "text_train"):
             check_choice(name, getattr(self, name), TRAIN_MODES)
+        for name, valid in CHOICES.items():
+            check_choice(name, getattr(self, name), valid)
+        if self.context_mask == "queries" and self.fusion_block != "official":
+            raise ValueError("context_mask 'queries' needs fusion_block 'official' (torch's "
+                             f"encoder masks keys only; got fusion_block {self.fusion_block!r})")
 
 
 # The CPU preset. Each difference from `paper` is forced by 2 cores and no downloads
@@ -69,6 +148,9 @@ SMALL_VISION = {"hidden_size": 192, "num_hidden_layers": 4, "num_attention_heads
                 "intermediate_size": 768, "image_size": 160, "patch_size": 16,
                 "vision_use_head": False}
 
+# the official code's value of every option in CHOICES (the second choice of each)
+OFFICIAL_CHOICES = {name: valid[1] for name, valid in CHOICES.items()}
+
 PRESETS: dict[str, BiFoldConfig] = {
     "tiny": BiFoldConfig(vision_model="", vision_config={
         "hidden_size": 32, "num_hidden_layers": 1, "num_attention_heads": 2,
@@ -81,5 +163,26 @@ PRESETS: dict[str, BiFoldConfig] = {
                           text_model=MINILM, text_train="frozen", text_max_length=24,
                           context_grad=False, fusion_layers=2, fusion_heads=8,
                           fusion_dropout=0.0, epochs=15, batch_size=8, lr=3e-4),
-    "paper": BiFoldConfig(),
+    # The official code's computation (docs/bifold.md, "Against the official code"): its
+    # bifold/conf/config.yaml, model/siglip_sequential.yaml, processor/default.yaml and
+    # optim/adam.yaml. Where the paper's text differs the code wins: batch size 2 (the
+    # paper says 24); dropout 0.0. README.md, "BiFold", names the option that fixes each
+    # quirk.
+    "paper": BiFoldConfig(
+        batch_size=2, precision="fp32", val_fraction=0.0, fusion_dropout=0.0,
+        **OFFICIAL_CHOICES, fusion_norm=False, token_types=True, mask_text_padding=False),
 }
+
+
+def offline_paper() -> BiFoldConfig:
+    """`paper` with both SigLIP towers built from their configurations with random weights
+    (no download): `SiglipVisionConfig()` and `SiglipTextConfig()` defaults, which
+    transformers documents as google/siglip-base-patch16-224's architecture (vision:
+    768 wide, 12 layers, 12 heads, 224 px, patch 16; text: 768 wide, 12 layers, a
+    32,000-token vocabulary, 64 positions). The real SigLIP tokenizer is a download, so
+    the bundled MiniLM tokenizer stands in: its 30,522 ids fit SigLIP's vocabulary and it
+    pads to the same 64 tokens, so the computation's shapes are the paper's. LoRA then
+    adapts random weights (towers.py warns): this is for timing and smoke tests, not for
+    training."""
+    return replace(PRESETS["paper"], vision_model="", vision_config={}, text_model="",
+                   text_config={}, text_tokenizer=MINILM)

@@ -6,10 +6,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import torch
+
 from baselines.bifold.config import BiFoldConfig
+from baselines.bifold.data import samples
 from baselines.bifold.inputs import observation_inputs
 from baselines.bifold.loss import loss_function
 from baselines.bifold.model import BiFoldModel
+from baselines.bifold.official import official_names
 from baselines.common.learner import Learner
 from baselines.common.readout import heatmap_actions, sigmoid_maps
 from harness.types import Observation
@@ -20,11 +24,15 @@ def build_model(config: BiFoldConfig, context_frames: int, loading: bool) -> BiF
 
 
 def act(model: BiFoldModel, config: BiFoldConfig, observations: Sequence[Observation]):
-    rgb, ctx, valid = observation_inputs(observations, model.context_frames)
+    rgb, ctx, valid = observation_inputs(observations, model.context_frames, config)
     device = next(model.parameters()).device
     logits = model(rgb.to(device), [o.instruction for o in observations], ctx.to(device),
                    valid.to(device)).float().cpu()
-    return heatmap_actions(logits, observations), lambda: sigmoid_maps(logits[-1])
+    # the official read-out takes the argmax of the sigmoid maps (bifold/models/utils.py
+    # `sample_from_heatmap`), where saturated pixels tie at 1.0
+    maps = torch.sigmoid(logits) if config.readout == "sigmoid" else logits
+    return heatmap_actions(maps, observations), lambda: sigmoid_maps(logits[-1])
 
 
-LEARNER = Learner(name="bifold", model=build_model, loss=loss_function, act=act)
+LEARNER = Learner(name="bifold", model=build_model, loss=loss_function, act=act,
+                  samples=samples, official=official_names)

@@ -1,11 +1,20 @@
 """BiFold's loss: BCE between the sigmoid heatmaps and the shared Gaussian targets (sigma
-5 px, baselines/common/heatmaps.py) of the acting (right) arm's pick and place."""
+5 px, baselines/common/heatmaps.py) of the acting (right) arm's pick and place.
+
+Two options (baselines/bifold/config.py) give the official code's form (bifold/losses/
+__init__.py `BCEGaussMap._single_loss`): `loss_maps` "sum" adds the pick map's mean BCE
+to the place map's (ours: one mean over both, half the scale), and `loss_input`
+"sigmoid" computes torch's BCELoss on the sigmoid maps as theirs does, which clamps each
+log at -100: where the sigmoid saturates in float32 that pixel's loss stops at 100 and its
+gradient at 0, where BCE with logits keeps both exact.
+"""
 
 from __future__ import annotations
 
 from typing import Any
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from baselines.bifold.config import BiFoldConfig
@@ -20,9 +29,25 @@ def forward_batch(model: nn.Module, batch: dict[str, Any]) -> torch.Tensor:
                  batch.get("context_valid"))
 
 
+def map_losses(logits: torch.Tensor, target: torch.Tensor, config: BiFoldConfig
+               ) -> torch.Tensor:
+    """The loss of (B, 2, H, W) logits against targets of the same shape."""
+    if config.loss_input == "logits" and config.loss_maps == "mean":
+        return F.binary_cross_entropy_with_logits(logits, target)
+    if config.loss_input == "sigmoid":
+        # BCELoss refuses autocast's half precision: the official code trains in fp32
+        with torch.autocast(logits.device.type, enabled=False):
+            probs, target = torch.sigmoid(logits.float()), target.float()
+            per_map = [F.binary_cross_entropy(probs[:, i], target[:, i]) for i in range(2)]
+    else:
+        per_map = [F.binary_cross_entropy_with_logits(logits[:, i], target[:, i])
+                   for i in range(2)]
+    total = per_map[0] + per_map[1]
+    return total if config.loss_maps == "sum" else total / 2
+
+
 def loss_function(config: BiFoldConfig) -> LossFn:
     """BCE of the (pick, place) logits against the Gaussian targets."""
-    bce = nn.BCEWithLogitsLoss()
 
     def loss_fn(model: nn.Module, batch: dict[str, Any]) -> torch.Tensor:
         logits = forward_batch(model, batch)
@@ -30,6 +55,6 @@ def loss_function(config: BiFoldConfig) -> LossFn:
         pick = gaussian_targets(batch["pick_px"][:, RIGHT].cpu(), h, w, config.sigma_px)
         place = gaussian_targets(batch["place_px"][:, RIGHT].cpu(), h, w, config.sigma_px)
         target = torch.stack([pick, place], 1).to(logits.device, logits.dtype)
-        return bce(logits, target)
+        return map_losses(logits, target, config)
 
     return loss_fn

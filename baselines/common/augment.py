@@ -18,6 +18,11 @@ Depth is resampled nearest, not bilinear: blending a cloth edge with the table w
 invent depths at neither surface (flying pixels), which the harness would then turn into
 pick heights. Repeating the edge fills the uncovered border with the table, which is what
 surrounds the cloth in every frame.
+
+Options for reproducing another code's augmentation (BiFold's official processor,
+baselines/bifold/data.py): `draw_interval_transform` draws the angle and both shifts from
+one half-open interval [low, high), and `transform_images` can resample uint8 images
+nearest with a constant fill for the uncovered border (`uint8_mode`, `uint8_fill`).
 """
 
 from __future__ import annotations
@@ -30,7 +35,8 @@ import torch.nn.functional as F
 
 from baselines.common.heatmaps import ccw_rotation
 
-__all__ = ["draw_transform", "transform_images", "transform_points"]
+__all__ = ["draw_interval_transform", "draw_transform", "transform_images",
+           "transform_points"]
 
 
 def draw_transform(rng: np.random.Generator | int, max_rotation_deg: float = 5.0,
@@ -40,6 +46,14 @@ def draw_transform(rng: np.random.Generator | int, max_rotation_deg: float = 5.0
     angle = float(rng.uniform(-max_rotation_deg, max_rotation_deg))
     du, dv = rng.uniform(-max_shift_px, max_shift_px, size=2)
     return angle, (float(du), float(dv))
+
+
+def draw_interval_transform(rng: np.random.Generator | int, low: float, high: float
+                            ) -> tuple[float, tuple[float, float]]:
+    """(angle_deg, (du, dv)), each drawn uniformly from [low, high), in that order."""
+    rng = np.random.default_rng(rng)
+    angle, du, dv = rng.uniform(low, high, size=3)
+    return float(angle), (float(du), float(dv))
 
 
 def _forward_matrix(angle_deg: float, shift_uv: Sequence[float], height: int,
@@ -75,12 +89,15 @@ def _theta(angle_deg: float, shift_uv: Sequence[float], height: int,
     return torch.from_numpy(theta[:2]).to(RESAMPLE_DTYPE)[None]
 
 
-def _resample(image: np.ndarray, theta: torch.Tensor) -> np.ndarray:
+def _resample(image: np.ndarray, theta: torch.Tensor, uint8_mode: str = "bilinear",
+              uint8_fill: float | None = None) -> np.ndarray:
     h, w = image.shape[:2]
+    fill = 0.0
     if image.dtype == np.bool_:
         mode, padding = "nearest", "zeros"
     elif image.dtype == np.uint8:
-        mode, padding = "bilinear", "border"
+        mode, padding = uint8_mode, "border" if uint8_fill is None else "zeros"
+        fill = 0.0 if uint8_fill is None else float(uint8_fill)
     elif image.dtype.kind == "f":
         mode, padding = "nearest", "border"
     else:
@@ -88,7 +105,11 @@ def _resample(image: np.ndarray, theta: torch.Tensor) -> np.ndarray:
     x = torch.from_numpy(np.ascontiguousarray(image)).to(RESAMPLE_DTYPE)
     chw = x.reshape(h, w, -1).permute(2, 0, 1)[None]
     grid = F.affine_grid(theta, [1, chw.shape[1], h, w], align_corners=False)
+    if fill:  # a constant border: sample the offset image with zeros outside
+        chw = chw - fill
     out = F.grid_sample(chw, grid, mode=mode, padding_mode=padding, align_corners=False)
+    if fill:
+        out = out + fill
     out = out[0].permute(1, 2, 0).reshape(image.shape).numpy()
     if image.dtype == np.bool_:
         return out > 0.5
@@ -97,9 +118,19 @@ def _resample(image: np.ndarray, theta: torch.Tensor) -> np.ndarray:
     return out.astype(image.dtype)
 
 
+UINT8_MODES = ("bilinear", "nearest")
+
+
 def transform_images(images: Sequence[np.ndarray], angle_deg: float,
-                     shift_uv: Sequence[float]) -> tuple[np.ndarray, ...]:
-    """Every (H, W) or (H, W, C) image resampled under the same rotation and shift."""
+                     shift_uv: Sequence[float], *, uint8_mode: str = "bilinear",
+                     uint8_fill: float | None = None) -> tuple[np.ndarray, ...]:
+    """Every (H, W) or (H, W, C) image resampled under the same rotation and shift.
+
+    uint8 images are resampled `uint8_mode` ("bilinear" or "nearest"), their uncovered
+    border the repeated edge, or the constant `uint8_fill` where one is given."""
+    if uint8_mode not in UINT8_MODES:
+        raise ValueError(f"uint8_mode must be one of {', '.join(UINT8_MODES)} "
+                         f"(got {uint8_mode!r})")
     if not images:
         return ()
     h, w = images[0].shape[:2]
@@ -107,4 +138,4 @@ def transform_images(images: Sequence[np.ndarray], angle_deg: float,
         if im.shape[:2] != (h, w):
             raise ValueError(f"image {i} is {im.shape[:2]}, image 0 {(h, w)}")
     theta = _theta(angle_deg, shift_uv, h, w)
-    return tuple(_resample(im, theta) for im in images)
+    return tuple(_resample(im, theta, uint8_mode, uint8_fill) for im in images)

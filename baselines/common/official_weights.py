@@ -85,10 +85,26 @@ class OfficialNames:
         return tensor
 
 
+def _numpy_globals() -> list:
+    """numpy's array pickling, allowed in torch's restricted unpickler: training scripts
+    save numpy's random state beside the weights (BiFold's `Trainer.save_model` does), and
+    an array is data (its reconstruction function, ndarray, dtype and the dtype classes of
+    plain numbers), not code."""
+    import numpy as np
+
+    try:
+        from numpy._core.multiarray import _reconstruct
+    except ImportError:  # numpy 1
+        from numpy.core.multiarray import _reconstruct
+    kinds = (np.bool_, np.uint8, np.uint16, np.uint32, np.uint64, np.int8, np.int16,
+             np.int32, np.int64, np.float16, np.float32, np.float64)
+    return [_reconstruct, np.ndarray, np.dtype, *(type(np.dtype(k)) for k in kinds)]
+
+
 def read_state_dict(path: str | os.PathLike) -> dict[str, torch.Tensor]:
     """The tensors of an official weights file: safetensors, or a `torch.save` pickle read
-    with torch's restricted unpickler (tensors, numbers, containers; nothing in the file
-    runs), unwrapped from a {"state_dict": ...}-style dictionary where the script nested
+    with torch's restricted unpickler (tensors, numbers, containers, numpy arrays; nothing
+    in the file runs), unwrapped from a {"state_dict": ...}-style dictionary where the script nested
     it. Non-tensor entries (an epoch, a config) are left out."""
     file = Path(path)
     if not file.is_file():
@@ -98,7 +114,8 @@ def read_state_dict(path: str | os.PathLike) -> dict[str, torch.Tensor]:
 
         return dict(load_file(str(file), device="cpu"))
     try:
-        loaded = torch.load(file, map_location="cpu", weights_only=True)
+        with torch.serialization.safe_globals(_numpy_globals()):
+            loaded = torch.load(file, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as e:
         lines = [line.strip() for line in str(e).splitlines() if line.strip()]
         why = next((line for line in lines if "GLOBAL" in line), lines[0] if lines else "")

@@ -144,9 +144,16 @@ def logits_of(policy, observation: Observation):
 def bf():
     """The helpers above, for test modules (`--import-mode=importlib` puts no conftest on
     the import path)."""
+    from importlib.util import module_from_spec, spec_from_file_location
+    from pathlib import Path
     from types import SimpleNamespace
 
-    return SimpleNamespace(tiny=tiny, rgb_batch=rgb_batch, context_batch=context_batch,
+    spec = spec_from_file_location("bifold_official_state",
+                                   Path(__file__).with_name("official_state.py"))
+    official = module_from_spec(spec)
+    spec.loader.exec_module(official)
+    return SimpleNamespace(official=official, tiny=tiny, rgb_batch=rgb_batch,
+                           context_batch=context_batch,
                            training_batch=training_batch, observation=observation,
                            build_policy=build_policy, load_policy=load_policy,
                            logits_of=logits_of,

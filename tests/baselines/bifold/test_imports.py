@@ -14,7 +14,8 @@ pytest.importorskip("transformers")
 
 def test_no_module_imports_the_protocol(import_rules):
     import_rules.check_package("baselines.bifold",
-                               {"model", "towers", "inputs", "loss", "learner", "method"})
+                               {"model", "towers", "inputs", "loss", "learner", "method",
+                                "data", "official"})
 
 
 def test_the_method_module_imports_no_torch(import_rules):
