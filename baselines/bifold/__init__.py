@@ -8,6 +8,11 @@
                  baselines/common/text.py's
     model        the fusion transformer over [text, context, current image] tokens, with
                  the 1x1-convolution heatmap decoders of baselines/common/decoder.py
+    inputs       the frames the network reads when acting (context layout, background)
+    data         the training samples: the shared ones, or rebuilt in the official
+                 processor's order for `paper` (grey background, end padding, its
+                 augmentation)
+    official     the official code's names of the `paper` model's weights
     training     loss, the shared trainer, checkpoints
     policy       acting: argmax, pick snapped to the cloth mask
 """
