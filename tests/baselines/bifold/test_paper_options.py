@@ -189,3 +189,15 @@ def test_official_samples_paint_pad_and_rotate_labels_the_other_way(bf, tmp_path
         moved = view[0]["pick_px"][1].numpy()
         expect = transform_points(np.array([20.5, 30.5]), label_angle, shift, 64, 64)
         assert np.allclose(moved, expect, atol=1e-4)
+
+
+def test_the_official_configuration_trains_and_acts(bf, tmp_path):
+    """One epoch of the reduced `paper` architecture through the shared trainer (fp32,
+    batch 2, the official samples) and one action of the trained policy."""
+    from baselines.bifold.method import BiFoldMethod
+
+    config = bf.official.official_config(epochs=1)
+    policy = BiFoldMethod().train(_demo_dataset(tmp_path / "demos"), asdict(config),
+                                  tmp_path / "run", seed=0)
+    action = policy.act(bf.observation(bf.INSTRUCTIONS[0], context=2))
+    assert action.right is not None and action.left is None
