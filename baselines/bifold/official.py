@@ -48,12 +48,17 @@ def official_names(config: BiFoldConfig, model: nn.Module) -> OfficialNames:
     """The official names of `model`'s weights (a `paper`-architecture BiFoldModel)."""
     vision = _tower_prefix(model, "vision.", "vision_model")
     text = _tower_prefix(model, "text.tower.", "text_model")
+    keys = model.state_dict()
     rules: list[tuple[str, str]] = []
     for inner, ours in (("vision_model", vision), ("text_model", text)):
         tower = rf"siglip_model\.model\.{inner}\."
-        rules += [(rf"{tower}(.+)\.lora_(A|B)\.{OFFICIAL_ADAPTER}\.weight",
-                   rf"{ours}\1.lora_\2.default.weight"),
-                  (rf"{tower}(.+)", rf"{ours}\1")]
+        rules.append((rf"{tower}(.+)\.lora_(A|B)\.{OFFICIAL_ADAPTER}\.weight",
+                      rf"{ours}\1.lora_\2.default.weight"))
+        if any(k.startswith(ours) and ".base_layer." in k for k in keys):
+            # peft releases before 0.7 kept an adapted layer's own weights unnested
+            rules.append((rf"{tower}(.+\.(?:q_proj|v_proj))\.(weight|bias)",
+                          rf"{ours}\1.base_layer.\2"))
+        rules.append((rf"{tower}(.+)", rf"{ours}\1"))
     rules += [
         (r"text_token", "text_token"),
         (r"image_token", "image_token"),

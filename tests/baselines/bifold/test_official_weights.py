@@ -97,3 +97,19 @@ def test_numpy_random_states_beside_the_weights_are_read(bf, tmp_path):
     torch.save({"random_states": (np.random.get_state(),), "model": {"w": torch.ones(2)}},
                path)
     assert set(read_state_dict(path)) == {"w"}
+
+
+def test_an_older_peft_layout_of_the_adapted_layers_loads(bf, tmp_path):
+    """peft before 0.7 saved an adapted projection's own weights as `q_proj.weight`, not
+    `q_proj.base_layer.weight`: both layouts load."""
+    config = bf.official.official_config()
+    state = bf.official.official_state_dict(config)
+    old = {k.replace(".base_layer.", "."): v for k, v in state.items()}
+    path = tmp_path / "old.pth"
+    torch.save({"model": old}, path)
+    policy = _method(3).load_official(path, asdict(config), seed=0)
+    key = next(k for k in state if "vision_model" in k and "q_proj.base_layer.weight" in k)
+    from baselines.bifold.official import official_names
+
+    ours = official_names(config, policy.model).ours(key)
+    assert torch.equal(policy.model.state_dict()[ours], state[key])
