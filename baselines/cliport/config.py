@@ -1,14 +1,18 @@
 """CLIPort's options and its presets, as plain JSON-able data (no torch here).
 
-`paper` is the published agent's structure and training (docs/cliport.md, "Presets"):
-CLIP's image and sentence encoders frozen, wide ResNet streams, 36 rotations, batch 1 at
-lr 1e-4. `small` is what trains on a 2-core CPU inside the time budget
-(benchmarks/bifold_speed.py --method cliport measures it); `tiny` is for the tests.
+`paper` is the official code's computation (docs/cliport.md, "Against the official
+code"): `architecture: "official"`, the networks of cliport/models/ under their names, with
+CLIP RN50 frozen, 36 rotations, 64 px crops, Adam at lr 1e-4 on single samples, CLIPort's
+augmentation and read-out. `small` is our architecture sized to train on a 2-core CPU
+inside the time budget (benchmarks/bifold_speed.py --method cliport measures it); `tiny`
+is for the tests. `offline_paper()` is `paper` with random CLIP weights and a bundled
+tokenizer: the full-size network with no download.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from typing import Any, ClassVar
 
 from baselines.common.options import (
     MINILM,
@@ -26,6 +30,32 @@ TRAIN_MODES = ("frozen", "full")
 # the tokens of any other encoder); "attention": a learned attention layer over the frozen
 # tokens and their positions (baselines/cliport/text.py says why `small` needs it)
 SENTENCE_POOLINGS = ("native", "attention")
+# OpenAI's RN50 (its state dict's shapes): 1024-d embeddings, ResNet stages of 3, 4, 6, 3
+# bottlenecks from 64 channels, a 12-layer 512-wide text transformer with 8 heads
+RN50: dict[str, Any] = {"embed_dim": 1024, "vision_layers": [3, 4, 6, 3], "vision_width": 64,
+                        "context_length": 77, "vocab_size": 49408, "text_width": 512,
+                        "text_heads": 8, "text_layers": 12}
+
+
+def clip_config(overrides: dict[str, Any]) -> dict[str, Any]:
+    """RN50's shapes with `overrides` (CLIPortConfig.clip_config); unknown keys refused."""
+    unknown = sorted(set(overrides) - set(RN50))
+    if unknown:
+        raise ValueError(f"unknown clip_config key {unknown[0]!r}; valid keys: {sorted(RN50)}")
+    return {**RN50, **overrides}
+
+
+# "ours": baselines/cliport/model.py (a CLIP from transformers, our streams); "official":
+# baselines/cliport/paper_model.py (the official networks, CLIP RN50, official names)
+ARCHITECTURES = ("ours", "official")
+# the official code's CLIP RN50: open_clip's copy of OpenAI's weights on the Hugging Face
+# hub (the full CLIP, both halves), with CLIP's tokenizer files beside it
+CLIP_RN50 = "timm/resnet50_clip.openai"
+CLIP_BATCHNORMS = ("train", "eval")
+CLIP_PRECISIONS = ("float16", "float32")
+LOSS_REDUCTIONS = ("sum", "mean")
+AUGMENTATIONS = ("shared", "perturb")
+PICK_READOUTS = ("mask", "argmax")
 
 
 @dataclass(frozen=True)
@@ -55,7 +85,37 @@ class CLIPortConfig(TrainingOptions, TextOptions):
     "attention" (one learned transformer layer over the frozen tokens plus position
     embeddings, read at a class token, trained with the streams).
     sigma_px (inherited) is unused: the losses are cross-entropies on one-hot labels.
+
+    The options below keep, by default, what `small` and `tiny` compute; `paper` sets each
+    to the official code's value (docs/cliport.md, "Against the official code").
+    architecture: "ours" or "official" (baselines/cliport/paper_model.py). With
+    "official", vision_model is CLIP RN50's weights for both halves (a hub id, a
+    directory or a file: baselines/cliport/clip_rn50.py; "" = random), text_model must
+    be "", text_tokenizer names CLIP's tokenizer ("" = vision_model's), clip_config
+    overrides RN50's shapes (a smaller CLIP gives the same network, narrower), crop_size
+    is even (the official crop is pick +- crop_size / 2), and spatial_widths,
+    semantic_widths, lang_stages and sentence_pooling are unused (the official widths
+    follow CLIP's).
+    clip_batchnorm ("official" only): "train", the official behaviour, lets CLIP's
+    BatchNorms follow the network's train mode (batch statistics in training, running
+    statistics drifting per network copy); "eval" keeps OpenAI's statistics, as a frozen
+    encoder means.
+    clip_precision ("official" only): "float16", OpenAI's half-precision CLIP as the
+    official code runs it (on a GPU only), or "float32".
+    loss_reduction: "sum" over the classes (ours) or "mean" over them (the official
+    `cross_entropy_with_logits`: the sum divided by H x W x rotations).
+    augmentation: "shared" (baselines/common/augment.py, up to +-5 degrees and +-5 px) or
+    "perturb" (the official `utils.perturb`: a rotation ~ N(0, perturb_theta_sigma
+    degrees) about the centre and a shift ~ N(0, min(H, W) / 6) per axis, redrawn until
+    the labels stay in the image).
+    pick_readout: "mask" (the argmax snapped to the cloth mask, baselines/common/
+    heatmaps.py) or "argmax" (the official agent's plain argmax).
     """
+
+    later_options: ClassVar[tuple[str, ...]] = (
+        *TrainingOptions.later_options, "architecture", "clip_config", "clip_batchnorm",
+        "clip_precision", "loss_reduction", "augmentation", "perturb_theta_sigma",
+        "pick_readout")
 
     vision_model: str = CLIP_BASE
     vision_config: dict = field(default_factory=dict)
@@ -76,6 +136,14 @@ class CLIPortConfig(TrainingOptions, TextOptions):
     epochs: int = 175
     batch_size: int = 1
     lr: float = 1e-4
+    architecture: str = "ours"
+    clip_config: dict = field(default_factory=dict)
+    clip_batchnorm: str = "train"
+    clip_precision: str = "float16"
+    loss_reduction: str = "sum"
+    augmentation: str = "shared"
+    perturb_theta_sigma: float = 60.0
+    pick_readout: str = "mask"
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -92,9 +160,40 @@ class CLIPortConfig(TrainingOptions, TextOptions):
                              f"lateral of spatial_widths (got {self.semantic_widths})")
         if not 0 <= self.lang_stages <= levels:
             raise ValueError(f"lang_stages must be in 0..{levels} (got {self.lang_stages})")
-        if self.crop_size < 3 or self.crop_size % 2 == 0:
+        check_choice("architecture", self.architecture, ARCHITECTURES)
+        check_choice("clip_batchnorm", self.clip_batchnorm, CLIP_BATCHNORMS)
+        check_choice("clip_precision", self.clip_precision, CLIP_PRECISIONS)
+        check_choice("loss_reduction", self.loss_reduction, LOSS_REDUCTIONS)
+        check_choice("augmentation", self.augmentation, AUGMENTATIONS)
+        check_choice("pick_readout", self.pick_readout, PICK_READOUTS)
+        if self.perturb_theta_sigma < 0:
+            raise ValueError(f"perturb_theta_sigma must be at least 0 (got "
+                             f"{self.perturb_theta_sigma})")
+        if self.architecture == "official":
+            self.check_official()
+        elif self.crop_size < 3 or self.crop_size % 2 == 0:
             raise ValueError(f"crop_size must be odd and at least 3 (got {self.crop_size})")
         check_at_least(self, ("n_rotations", "transport_dim"))
+
+    def check_official(self) -> None:
+        """What the official networks take (the class docstring)."""
+        if self.crop_size < 2 or self.crop_size % 2:
+            raise ValueError("crop_size must be even and at least 2 with architecture "
+                             f"'official' (got {self.crop_size})")
+        if self.text_model:
+            raise ValueError("architecture 'official' takes CLIP's text half from "
+                             f"vision_model; set text_model to '' (got {self.text_model!r})")
+        if not (self.text_tokenizer or self.vision_model):
+            raise ValueError("architecture 'official' with random CLIP weights "
+                             "(vision_model '') needs a text_tokenizer")
+        for name in ("vision_train", "text_train"):
+            if getattr(self, name) != "frozen":
+                raise ValueError(f"{name} must be 'frozen' with architecture 'official' "
+                                 f"(got {getattr(self, name)!r})")
+        context = clip_config(self.clip_config)["context_length"]
+        if self.text_max_length > context:
+            raise ValueError(f"text_max_length must be at most CLIP's context length "
+                             f"{context} (got {self.text_max_length})")
 
 
 # a random CLIP text tower for the tests: no weights to load, built in milliseconds; the
@@ -134,5 +233,24 @@ PRESETS: dict[str, CLIPortConfig] = {
                            spatial_widths=[8, 16, 32, 64, 128],
                            semantic_widths=[64, 32, 16, 8], crop_size=29, n_rotations=1,
                            epochs=15, batch_size=8, lr=1e-3, grad_clip=1.0),
-    "paper": CLIPortConfig(),
+    # the official code (cliport/cfg/train.yaml, TwoStreamClipLingUNetLatTransporterAgent):
+    # 36 rotations, 64 px crops, Adam lr 1e-4 on single samples in float32 with CLIP in
+    # half precision, every training demonstration trained on (its validation episodes are
+    # a separate set); ~200,000 steps are 175 epochs of `--task all --demos 100`
+    "paper": CLIPortConfig(architecture="official", vision_model=CLIP_RN50, text_model="",
+                           text_tokenizer=CLIP_RN50, text_max_length=77, image_size=224,
+                           crop_size=64, n_rotations=36, transport_dim=3, epochs=175,
+                           batch_size=1, lr=1e-4, precision="fp32", val_fraction=0.0,
+                           clip_batchnorm="train", clip_precision="float16",
+                           loss_reduction="mean", augmentation="perturb",
+                           perturb_theta_sigma=60.0, pick_readout="argmax"),
 }
+
+
+def offline_paper() -> CLIPortConfig:
+    """`paper` at full size with no download: CLIP RN50 built from its shapes with random
+    weights, and the bundled MiniLM's tokenizer in place of CLIP's (whose files come from
+    the hub). MiniLM's 30,522 ids all index CLIP's 49,408-row embedding and its sentences
+    end in one separator token, where the sentence is read, so every shape and step is
+    `paper`'s; only the token ids differ, which random weights cannot tell apart."""
+    return replace(PRESETS["paper"], vision_model="", text_tokenizer=MINILM)

@@ -17,13 +17,17 @@ from baselines.cliport.data import CLIPortSamples
 from baselines.cliport.inputs import observation_batch
 from baselines.cliport.loss import loss_function
 from baselines.cliport.model import CLIPortModel
+from baselines.cliport.official import official_names
+from baselines.cliport.paper_model import PaperCLIPortModel
 from baselines.common.heatmaps import argmax_pixels, pixel_softmax
 from baselines.common.learner import Learner
 from baselines.common.readout import Maps, masks_of
 from harness.types import Action, Observation
 
 
-def build_model(config: CLIPortConfig, context_frames: int, loading: bool) -> CLIPortModel:
+def build_model(config: CLIPortConfig, context_frames: int, loading: bool) -> torch.nn.Module:
+    if config.architecture == "official":
+        return PaperCLIPortModel(config)
     return CLIPortModel(config)
 
 
@@ -34,13 +38,15 @@ def picture_maps(pick_logits: torch.Tensor, place_logits: torch.Tensor) -> Maps:
             "place": pixel_softmax(place_logits).amax(0).numpy()}
 
 
-def act(model: CLIPortModel, config: CLIPortConfig, observations: Sequence[Observation]):
+def act(model: torch.nn.Module, config: CLIPortConfig, observations: Sequence[Observation]):
     inputs = observation_batch(observations)
     device = next(model.parameters()).device
     enc = model.encode(inputs["rgb"].to(device), inputs["height"].to(device),
                        [o.instruction for o in observations])
     pick_logits = model.pick_logits(enc).float().cpu()
-    picks = argmax_pixels(pick_logits, masks_of(observations))
+    # "argmax": the official agent's pick, wherever it falls; "mask": snapped to the cloth
+    picks = argmax_pixels(pick_logits, masks_of(observations)
+                          if config.pick_readout == "mask" else None)
     place_logits = model.place_logits(enc, picks.to(device)).float().cpu()
     h, w = place_logits.shape[-2:]
     actions = []
@@ -52,4 +58,5 @@ def act(model: CLIPortModel, config: CLIPortConfig, observations: Sequence[Obser
 
 
 LEARNER = Learner(name="cliport", model=build_model, loss=loss_function, act=act,
-                  samples=lambda base, config: CLIPortSamples(base))
+                  samples=lambda base, config: CLIPortSamples(base, config),
+                  official=official_names)

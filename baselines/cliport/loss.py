@@ -2,8 +2,10 @@
 pick's pixel as the one-hot label, plus the transport's cross-entropy over pixels x
 rotations, with the demonstrated place's pixel in the unrotated bin (the harness's
 actions carry no gripper yaw); the transport crops around the demonstrated pick, as
-CLIPort trains it. Each is summed over its classes and averaged over the batch (CLIPort
-found a mean over the classes to work equally well: a constant factor).
+CLIPort trains it. Each is summed over its classes (`loss_reduction: "sum"`) or, as the
+official `cross_entropy_with_logits` does, averaged over them ("mean": the sum divided by
+the number of classes; CLIPort found both to work equally well), then averaged over the
+batch.
 """
 
 from __future__ import annotations
@@ -42,7 +44,10 @@ def loss_function(config: CLIPortConfig) -> LossFn:
         pick_label = pixel_index(batch["pick_px"][:, RIGHT], h, w).to(pick.device)
         # the unrotated bin comes first, so its pixel's index over (A, H, W) is the same
         place_label = pixel_index(batch["place_px"][:, RIGHT], h, w).to(place.device)
-        return (F.cross_entropy(pick.flatten(1).float(), pick_label)
-                + F.cross_entropy(place.flatten(1).float(), place_label))
+        pick_ce = F.cross_entropy(pick.flatten(1).float(), pick_label)
+        place_ce = F.cross_entropy(place.flatten(1).float(), place_label)
+        if config.loss_reduction == "mean":
+            return pick_ce / pick[0].numel() + place_ce / place[0].numel()
+        return pick_ce + place_ce
 
     return loss_fn
