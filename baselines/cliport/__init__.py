@@ -7,7 +7,12 @@ attention and place transport from a CLIP semantic stream and an RGB-D spatial s
     text       the sentence embedding: CLIP's (text projection) or the offline MiniLM's
     streams    the spatial ResNet, the semantic CLIP decoder, lateral fusion
     transport  rotated query crops and their cross-correlation with the key features
-    model      the CLIP vision tower and the attention, key and query networks
+    model      our architecture (`small`, `tiny`): the CLIP vision tower and the
+               attention, key and query networks
+    paper_model  the official architecture (`paper`): the official agent's computation
+    lingunet   the official networks under their names (ResNet45_10s, CLIPLingUNetLat)
+    clip_rn50  CLIP RN50 under OpenAI's names, and reading its weights
+    official   how an official checkpoint's names map to ours
     data       DemoTorchDataset samples with the network's inputs
     policy     acting: pick argmax on the cloth mask, then the transport around it
     training   the one-hot cross-entropies, the shared trainer and checkpoints
