@@ -27,7 +27,9 @@ from harness.types import Action, Observation
 
 def build_model(config: CLIPortConfig, context_frames: int, loading: bool) -> torch.nn.Module:
     if config.architecture == "official":
-        return PaperCLIPortModel(config)
+        # loading: the checkpoint (ours or the official one) holds every CLIP weight, so
+        # vision_model's file is not read first
+        return PaperCLIPortModel(config, clip_weights=not loading)
     return CLIPortModel(config)
 
 

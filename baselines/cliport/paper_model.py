@@ -95,12 +95,14 @@ class SentenceTower(nn.Module):
 
 class PaperCLIPortModel(nn.Module):
     """The interface of `CLIPortModel` (encode, pick_logits, place_logits, forward) over
-    the official networks."""
+    the official networks. clip_weights False skips reading vision_model's file, for a
+    checkpoint that brings every weight (the tokenizer is still `text_tokenizer`)."""
 
-    def __init__(self, config: CLIPortConfig) -> None:
+    def __init__(self, config: CLIPortConfig, clip_weights: bool = True) -> None:
         super().__init__()
         self.config = config
-        visual, text = build_clip(config.vision_model, config.clip_config)
+        visual, text = build_clip(config.vision_model if clip_weights else "",
+                                  config.clip_config)
         visual.eval()
         copies = [visual, copy.deepcopy(visual), copy.deepcopy(visual)]
         self.text = SentenceTower(text, config.text_tokenizer or config.vision_model,

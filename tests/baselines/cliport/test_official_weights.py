@@ -216,6 +216,15 @@ def test_an_official_checkpoint_loads_and_acts(tmp_path):
     assert 0 <= u < SIZE and 0 <= v < SIZE and 0 <= pu < SIZE and 0 <= pv < SIZE
 
 
+def test_loading_reads_no_clip_file_first(tmp_path):
+    """The checkpoint brings every CLIP weight, so `vision_model` (the hub id in `paper`)
+    is not read before it: here it names no file at all."""
+    path = write_checkpoint(tmp_path / "last.ckpt", official_state())
+    config = replace(CONFIG, vision_model=str(tmp_path / "absent"))
+    policy = CLIPortMethod().load_official(path, asdict(config), seed=0)
+    assert policy.act(observation()).right is not None
+
+
 def test_the_mapping_covers_every_weight_of_ours():
     """Every tensor of our model comes from the file; only the documented ones are dropped."""
     from baselines.cliport.learner import build_model
