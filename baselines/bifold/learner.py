@@ -4,6 +4,7 @@ pass, then the shared read-out (baselines/common/readout.py)."""
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 
 import torch
@@ -20,7 +21,13 @@ from harness.types import Observation
 
 
 def build_model(config: BiFoldConfig, context_frames: int, loading: bool) -> BiFoldModel:
-    return BiFoldModel(config, context_frames)
+    if not loading:
+        return BiFoldModel(config, context_frames)
+    with warnings.catch_warnings():
+        # the towers' weights come from the checkpoint next, so random base weights under
+        # LoRA (towers.py warns of them) are overwritten, not trained
+        warnings.filterwarnings("ignore", message="LoRA on a randomly initialised tower")
+        return BiFoldModel(config, context_frames)
 
 
 def act(model: BiFoldModel, config: BiFoldConfig, observations: Sequence[Observation]):

@@ -123,7 +123,12 @@ def read_state_dict(path: str | os.PathLike) -> dict[str, torch.Tensor]:
             loaded = torch.load(file, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as e:
         lines = [line.strip() for line in str(e).splitlines() if line.strip()]
-        why = next((line for line in lines if "GLOBAL" in line), lines[0] if lines else "")
+        why = next((line for line in lines if "GLOBAL" in line), None)
+        if why is None:  # not a pickle torch can read at all (the line after the preamble)
+            detail = next((line for line in lines[1:] if "WeightsUnpickler" not in line
+                           and "Check the documentation" not in line), "")
+            raise OfficialWeightsError(f"{file} is not a torch weights file: "
+                                       f"{detail[:200]}") from None
         raise OfficialWeightsError(f"{file}: refused, it holds more than weights (torch's "
                                    f"weights_only loader): {why[:200]}") from None
     except (RuntimeError, EOFError, OSError) as e:
