@@ -57,6 +57,12 @@ INSTRUCTIONS = ["Fold the top left corner to the centre.", "Fold the cloth in ha
 
 
 BIFOLD = BiFoldMethod()
+# Deng's and CLIPort's `paper` presets compute the official networks, whose inputs the
+# synthetic batches here do not build (a one-channel masked depth, CLIPort's six-channel
+# RGB-D); their training samples come from the method itself there
+PAPER_ELSEWHERE = ("{method} paper: the official architecture; time it with "
+                   "`python benchmarks/paper_presets.py --methods {method}` (real samples, "
+                   "offline_paper())")
 
 
 def build_model(config: BiFoldConfig, context: int, seed: int) -> torch.nn.Module:
@@ -262,6 +268,9 @@ def deng_main(args: argparse.Namespace, device: torch.device) -> None:
     deng = DengMethod()
 
     for name in args.preset or ["tiny", "small"]:
+        if name == "paper":
+            print(PAPER_ELSEWHERE.format(method="deng"))
+            continue
         config = DENG_PRESETS[name]
         if args.scratch and config.text_model == CLIP_TEXT:  # CLIP text base, random
             config = replace(config, text_model="", text_tokenizer=MINILM)
@@ -393,6 +402,9 @@ def cliport_main(args: argparse.Namespace, device: torch.device) -> None:
                        **(text if config.text_model == CLIP_BASE else {}))
 
     for name in args.preset or ["tiny", "small"]:
+        if name == "paper":
+            print(PAPER_ELSEWHERE.format(method="cliport"))
+            continue
         config = from_configs(CLIPORT_PRESETS[name]) if args.scratch else CLIPORT_PRESETS[name]
         try:
             model = cliport.new_model(config, 0, 0)
