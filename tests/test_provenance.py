@@ -4,8 +4,8 @@
 * the protocol JSON names its sources (both repositories, with commits) and the loader keeps
   that entry out of the tasks;
 * CITATION.cff is valid YAML with the fields CFF requires;
-* the README cites the five works and lists the dependencies' licences as `pip show` reports
-  them;
+* the README cites the five works, and docs/licences.md lists the dependencies' licences as
+  `pip show` reports them;
 * a real sdist and wheel, built from a copy of the tree, contain LICENSE (and the sdist
   CITATION.cff).
 """
@@ -106,7 +106,7 @@ def test_readme_cites(key: str, title: str) -> None:
 
 
 def _licence_table() -> dict[str, str]:
-    section = README.split("**Licences of the dependencies.**", 1)[1].split("\n\n## ", 1)[0]
+    section = (ROOT / "docs" / "licences.md").read_text(encoding="utf-8")
     rows = {}
     for line in section.splitlines():
         m = re.match(r"\| `([A-Za-z0-9_.-]+)` \| [^|]* \| ([^|]+) \|", line)
@@ -159,7 +159,7 @@ def test_dependency_licences_match_pip_show() -> None:
         for name in installed
         if table[name].casefold() != (reported.get(name.lower()) or "").casefold()
     }
-    assert not mismatches, f"README licence (table, pip show): {mismatches}"
+    assert not mismatches, f"docs/licences.md (table, pip show): {mismatches}"
 
 
 def test_sdist_and_wheel_ship_the_licence(tmp_path: Path) -> None:

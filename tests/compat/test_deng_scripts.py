@@ -1,6 +1,6 @@
 """Deng et al.'s generate_configs.py and eval.py (language_deformable), in their style,
 with the imports changed (and NumPy 2's `np.alltrue` -> `np.all`, `np.int` -> `int`;
-README, "Coming from SoftGym"), on the tiny preset.
+docs/softgym.md), on the tiny preset.
 
 Before:
     import pyflex

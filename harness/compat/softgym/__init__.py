@@ -1,7 +1,7 @@
 """SoftGym compatibility: their environment APIs and data formats on the harness.
 
 The only place where SoftGym's y-up frame appears (docs/architecture.md, "Conventions");
-every module converts through `conversions`. See README, "Coming from SoftGym".
+every module converts through `conversions`. See docs/softgym.md.
 
     conversions      frames (y-up <-> z-up), camera params, pixels (their depth[u, v]), units
     cloth_env        Deng et al.'s ClothEnv: reset(config, state), pick_and_place_single ...

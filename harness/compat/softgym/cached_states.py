@@ -14,7 +14,7 @@ their meaning. The harness cloth is built flat at its rest shape (SoftGym's spac
 then put at the resampled positions and settled.
 
 CLOTH3D garments (configs without `ClothSize`) have no harness counterpart: their meshes
-are not part of the harness (README, "Coming from SoftGym").
+are not part of the harness (docs/softgym.md).
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ y-up world coordinates (the height overwritten with the grasp height, the argume
 changed in place as theirs are), `render_image()` -> (RGB uint8, metric depth float32) at
 `render_dim`, `get_keypoints(indices)`, `get_square_keypoints_idx()`, `camera_params`,
 `current_config`, `action_tool.picker_radius`. A script written against theirs runs with
-its imports changed (README, "Coming from SoftGym"; tests/compat/test_cloth_env_script.py).
+its imports changed (docs/softgym.md; tests/compat/test_cloth_env_script.py).
 
 What differs, and why:
 - the cloth is the harness's coarser grid (the sim preset's resolution), so particle

@@ -10,7 +10,7 @@ picker motion sub-step by sub-step, so a hold is replayed when it ends: the pick
 position when it picked is the pick point, its position when it dropped the place point,
 and the highest point it reached in between the lift height; both pickers dropping in
 the same action move together. Between the pick and the drop the cloth does not move yet
-(README, "Coming from SoftGym": what is not supported).
+(docs/softgym.md: what is not supported).
 """
 
 from __future__ import annotations

@@ -71,7 +71,7 @@ def render_cloth() -> tuple[np.ndarray, np.ndarray]:
 def _unsupported(name: str):
     def fn(*args: object, **kwargs: object) -> None:
         raise NotImplementedError(f"pyflex.{name} is not supported on the harness simulator "
-                                  "(README, 'Coming from SoftGym')")
+                                  "(docs/softgym.md)")
     fn.__name__ = name
     return fn
 
