@@ -18,6 +18,7 @@ class BiFoldMethod(LearnedMethod, config=BiFoldConfig, presets=PRESETS,
     description = "BiFold: SigLIP tokens + context keyframes, fusion transformer, heatmaps"
     context_frames: ClassVar[int] = 3
     checkpoint_context = True  # both methods share BiFoldConfig
+    preset_notes: ClassVar[dict[str, str]] = {"small": "CPU, vision from scratch"}
 
 
 class BiFoldNoContextMethod(BiFoldMethod):

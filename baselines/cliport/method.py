@@ -5,6 +5,8 @@ baselines/cliport/learner.py, the rest the shared skeleton (baselines/common/lea
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 from baselines.cliport.config import PRESETS, CLIPortConfig
 from baselines.common.learned import LearnedMethod
 
@@ -13,3 +15,4 @@ class CLIPortMethod(LearnedMethod, config=CLIPortConfig, presets=PRESETS,
                     learner="baselines.cliport.learner"):
     description = ("CLIPort: CLIP semantic + RGB-D spatial streams with lateral fusion, "
                    "pick attention, place transport over rotated crops")
+    preset_notes: ClassVar[dict[str, str]] = {"small": "CPU, vision from scratch"}

@@ -24,6 +24,7 @@ class FoldsformerMethod(LearnedMethod, config=FoldsformerConfig, presets=PRESETS
                         learner="baselines.foldsformer.learner"):
     description = ("Foldsformer: current depth + the episode's subgoal frames, space-time "
                    "attention, pick and place heatmaps (goal-conditioned; si only)")
+    preset_notes: ClassVar[dict[str, str]] = {"small": "CPU, narrower"}
     subgoal_frames: ClassVar[bool] = True  # the oracle reference's depth after each step
     # The previous keyframes reach back to step 0 in every episode (at most SUBGOAL_SLOTS
     # steps): the official subgoal layout's first frame is the episode's first

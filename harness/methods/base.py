@@ -116,6 +116,9 @@ class Method(ABC):
     config_class: ClassVar[type | None] = None
     presets: ClassVar[dict[str, Any]] = {}
     default_preset: ClassVar[str | None] = None
+    # what a preset lacks against the published model, for table rows ("BiFold (small:
+    # CPU, vision from scratch)"); a preset not named here is shown by its name alone
+    preset_notes: ClassVar[dict[str, str]] = {}
 
     @abstractmethod
     def build(self, config: dict[str, Any], seed: int) -> Policy:

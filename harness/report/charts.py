@@ -95,7 +95,7 @@ def _caption(cells: list[MeasuredCell], rate: str, interval: str, missing: int) 
     presets: dict[str, set[int]] = {}
     for cell in cells:
         presets.setdefault(cell.preset, set()).add(cell.episodes)
-    runs = "; ".join(f"preset {preset}, {' or '.join(map(str, sorted(episodes)))} episodes "
+    runs = "; ".join(f"cloth preset {preset}, {' or '.join(map(str, sorted(episodes)))} episodes "
                      "per split" for preset, episodes in sorted(presets.items()))
     parts = [f"Bars: {rate.replace('_', ' ')} (%); error bars: {CAPTIONS[interval]}.",
              f"{runs[0].upper()}{runs[1:]}."]

@@ -64,6 +64,9 @@ class MeasuredCell:
     diverged_episodes: int = 0
     reference_diverged_episodes: int = 0
     untrained: bool = False  # a learned method without a checkpoint (see `is_untrained`)
+    # the method preset the checkpoint was trained with (its training.json); None for a
+    # scripted method or a checkpoint that does not say
+    method_preset: str | None = None
 
 
 def find_summaries(paths: Sequence[Path]) -> list[Path]:
@@ -179,8 +182,13 @@ def summary_cells(summary: dict, source: Path, rate: str,
             method_error_episodes=int(stats.get("method_error_episodes", 0)),
             diverged_episodes=int(stats.get("diverged_episodes", 0)),
             reference_diverged_episodes=int(stats.get("reference_diverged_episodes", 0)),
-            untrained=untrained))
+            untrained=untrained, method_preset=_method_preset(summary)))
     return cells
+
+
+def _method_preset(summary: dict) -> str | None:
+    preset = (summary.get("training") or {}).get("method_preset")
+    return preset if isinstance(preset, str) else None
 
 
 def physics_of(summary: dict) -> str | None:

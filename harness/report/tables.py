@@ -225,7 +225,7 @@ def _provenance(cell: MeasuredCell) -> str:
               else f" ({cell.scored_episodes} scored: the oracle reference of "
                    f"{cell.episodes - cell.scored_episodes} diverged)")
     physics = "" if cell.physics is None else f" (physics {cell.physics})"
-    return (f"preset {cell.preset}{physics}, episode seeds {seeds_text(cell.seeds)}, "
+    return (f"cloth preset {cell.preset}{physics}, episode seeds {seeds_text(cell.seeds)}, "
             f"{cell.episodes} episodes per split{scored}")
 
 
@@ -332,6 +332,30 @@ def _caption(options: TableOptions, learned: bool) -> str:
     return " ".join(parts)
 
 
+def row_title(method: str, cells: list[MeasuredCell]) -> str:
+    """The method's title, and, when every run of it in the table was trained with one
+    method preset, that preset and what it lacks (`Method.preset_notes`): "BiFold (small:
+    CPU, vision from scratch)", so that a CPU preset is not read as the paper's model."""
+    title = METHOD_TITLES.get(method, method)
+    presets = {c.method_preset for c in cells if c.method == method and c.learned}
+    if len(presets) != 1 or None in presets:
+        return title
+    (preset,) = presets
+    note = preset_note(method, preset)
+    return f"{title} ({preset}: {note})" if note else f"{title} ({preset})"
+
+
+def preset_note(method: str, preset: str) -> str:
+    """What `preset` of `method` lacks, as the method declares it; "" for a method that
+    is not installed here or says nothing."""
+    from harness.methods.registry import get_method
+
+    try:
+        return str(get_method(method).preset_notes.get(preset, ""))
+    except (ValueError, KeyError, ImportError):
+        return ""
+
+
 def results_table(cells: list[MeasuredCell], options: TableOptions) -> Table:
     """Table I or Table IV of measured cells (and published ones), as a generic Table."""
     validate_rate(options.rate)
@@ -366,7 +390,7 @@ def results_table(cells: list[MeasuredCell], options: TableOptions) -> Table:
                     row_cells.append(_value_cell(found, options, context))
             reference = method in REFERENCES or method in FLOORS
             first_reference = reference and bool(rows) and all(r.ranked for r in rows)
-            rows.append(Row(METHOD_TITLES.get(method, method), tuple(row_cells),
+            rows.append(Row(row_title(method, cells), tuple(row_cells),
                             ranked=not reference, rule_above=first_reference))
         if options.compare is not None:
             a, b = options.compare

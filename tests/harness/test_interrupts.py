@@ -4,12 +4,15 @@ harness/sim/isolation.py)."""
 
 from __future__ import annotations
 
+import atexit
 import json
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -39,10 +42,19 @@ def _eval(out: Path, cache: Path, workers: int = 1) -> list[str]:
 
 
 def _env(tmp_path: Path) -> dict[str, str]:
-    """A private TMPDIR: the simulators' scratch directories there must all be removed."""
-    scratch = tmp_path / "tmp"
-    scratch.mkdir(exist_ok=True)
-    return {**os.environ, "TMPDIR": str(scratch)}
+    """A private TMPDIR: the simulators' scratch directories there must all be removed.
+
+    It is a short directory of the system's temporary one, reached as tmp_path / "tmp":
+    multiprocessing's forkserver puts its socket under TMPDIR, and a socket path may not
+    exceed 107 bytes, which pytest's own tmp_path (with xdist's worker directory and a
+    long test name) can.
+    """
+    link = tmp_path / "tmp"
+    if not link.exists():
+        scratch = Path(tempfile.mkdtemp(prefix="fh-"))
+        atexit.register(shutil.rmtree, scratch, True)
+        link.symlink_to(scratch, target_is_directory=True)
+    return {**os.environ, "TMPDIR": str(link.resolve())}
 
 
 def _start(argv: list[str], tmp_path: Path, env: dict | None = None):

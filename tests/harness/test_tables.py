@@ -284,11 +284,12 @@ def test_chart_draws_the_newest_of_two_runs_for_one_cell(tmp_path: Path, capsys)
 def test_provenance_says_which_runs(tmp_path: Path, capsys) -> None:
     _run(tmp_path, "oracle", "corner", {"si": _episodes(10, 10)})
     text = _table(capsys, str(tmp_path))
-    assert "All measured cells: preset default, episode seeds 0-9, 10 episodes per split" in text
+    assert ("All measured cells: cloth preset default, episode seeds 0-9, 10 episodes per "
+            "split") in text
     _run(tmp_path, "oracle", "half", {"si": _episodes(4, 4)}, seed=100, preset="tiny")
     text = _table(capsys, str(tmp_path))
     assert "<sup>a</sup>" in text and "<sup>b</sup>" in text
-    assert "b: preset tiny, episode seeds 100-103, 4 episodes per split." in text
+    assert "b: cloth preset tiny, episode seeds 100-103, 4 episodes per split." in text
     rows = list(csv.DictReader(io.StringIO(_table(capsys, str(tmp_path), "--format", "csv"))))
     cell = next(r for r in rows if r["row"] == "oracle (reference)" and r["column"] == "Half any"
                 and r["group"] == "Seen instructions")
@@ -600,3 +601,20 @@ def test_readme_table_is_what_the_command_prints(capsys, monkeypatch) -> None:
     block = readme.split(README_BEGIN, 1)[1].split(README_END, 1)[0].strip("\n")
     monkeypatch.chdir(REPO)
     assert block == _table(capsys, "--format", "markdown", "--floors").rstrip("\n")
+
+
+def test_a_row_names_its_method_preset_and_what_it_lacks(tmp_path: Path, capsys) -> None:
+    """A CPU preset is not read as the paper's model: the row says which preset its runs
+    trained, and what that preset lacks (`Method.preset_notes`)."""
+    for task in ("corner", "half"):
+        _run(tmp_path, "bifold", task, {"si": _episodes(1, 2)}, demos=100,
+             extra={"training": {"demos_per_task": 100, "tasks": [task],
+                                 "method_preset": "small"}})
+    _run(tmp_path, "deng", "corner", {"si": _episodes(1, 2)}, demos=100)  # says no preset
+    text = _table(capsys, str(tmp_path))
+    assert "| BiFold (small: CPU, vision from scratch) |" in text
+    assert "| Deng et al. |" in text
+    _run(tmp_path, "bifold", "triangle", {"si": _episodes(1, 2)}, demos=100,
+         extra={"training": {"demos_per_task": 100, "tasks": ["triangle"],
+                             "method_preset": "paper"}})
+    assert "| BiFold |" in _table(capsys, str(tmp_path))  # two presets: named by neither
