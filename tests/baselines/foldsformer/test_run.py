@@ -77,13 +77,14 @@ def test_only_the_seen_split_is_run_and_the_others_are_marked_not_applicable(run
 
 
 def _table_rows(text: str, label: str) -> dict[str, str]:
-    """{split group: the first task column of `label`'s row} of a Markdown table."""
+    """{split group: the first task column of `label`'s row} of a Markdown table (the
+    row's title may add the method preset its runs trained, "Foldsformer (tiny)")."""
     rows, group = {}, None
     for line in text.splitlines():
         cells = [c.strip() for c in line.strip("|").split("|")]
         if cells[0].startswith("**"):
             group = cells[0].strip("*")
-        elif cells[0] == label:
+        elif cells[0] == label or cells[0].startswith(f"{label} ("):
             rows[group] = cells[1].strip("*")  # the best of a column is bold
     return rows
 
