@@ -8,7 +8,6 @@
     gnn       the edge GNN (encoder + message-passing blocks, torch_geometric's MetaLayer)
     text      the text tower: CLIP's text encoder, or the offline MiniLM
     fusion    the official code's ViT-style fusion blocks (fusion_block "vit")
-    decoder   the official place decoder, without ReLUs (place_relu False)
     model     text + depth-patch + graph-node tokens -> fusion transformer -> pick / place
     official  the official code's state_dict names -> ours (DengMethod.load_official)
     data      DemoTorchDataset samples with the graph's points and the pick-point labels

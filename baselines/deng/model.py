@@ -17,7 +17,7 @@ GNN embedding. Heads, one pair per arm:
             nodes at -1e4 (classification over the sampled points)
     place   BiFold's 1x1-conv decoder (baselines/common/decoder.py: Deng's ConvDecoder
             with a ReLU after each convolution but the last; without it, as the
-            official one is, with `place_relu` False, baselines/deng/decoder.py) on the
+            official one is, with `place_relu` False: activation "none") on the
             patch tokens: (B, arms, H, W) logits; with
             `place_conditioning` "pick" the picked node's fused token, through a linear
             layer per arm, is added to every patch token first (the labelled node when
@@ -33,7 +33,6 @@ from torch import nn
 from baselines.common.decoder import HeatmapDecoder
 from baselines.common.fusion import fusion_encoder
 from baselines.deng.config import DengConfig
-from baselines.deng.decoder import LinearHeatmapDecoder
 from baselines.deng.fusion import ViTFusion
 from baselines.deng.gnn import EdgeGNN, load_encoder
 from baselines.deng.graph import radius_graph
@@ -104,8 +103,8 @@ class DengModel(nn.Module):
         self.norm = nn.LayerNorm(width) if config.final_norm else nn.Identity()
         self.pick = nn.ModuleList(nn.Sequential(nn.LayerNorm(width), nn.Linear(width, 1))
                                   for _ in range(config.arms))
-        decoder = HeatmapDecoder if config.place_relu else LinearHeatmapDecoder
-        self.place = nn.ModuleList(decoder(width, config.patch_size)
+        activation = "relu" if config.place_relu else "none"  # none: the official decoder
+        self.place = nn.ModuleList(HeatmapDecoder(width, config.patch_size, activation)
                                    for _ in range(config.arms))
         self.pick_to_place = (nn.ModuleList(nn.Linear(width, width) for _ in range(config.arms))
                               if config.place_conditioning == "pick" else None)

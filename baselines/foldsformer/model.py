@@ -30,8 +30,6 @@ decoders' convolutions without activation, as the official Decoder; `weight_init
 
 from __future__ import annotations
 
-import math
-
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -40,7 +38,7 @@ from baselines.common.decoder import HeatmapDecoder
 from baselines.foldsformer.config import FoldsformerConfig
 from baselines.foldsformer.official_block import OfficialBlock, drop_path, official_init
 
-__all__ = ["FoldsformerModel", "LinearHeatmapDecoder", "SpaceTimeBlock", "drop_path"]
+__all__ = ["FoldsformerModel", "SpaceTimeBlock", "drop_path"]
 
 
 def _attention(width: int, heads: int, dropout: float) -> nn.MultiheadAttention:
@@ -90,22 +88,6 @@ class SpaceTimeBlock(nn.Module):
         return x + self._drop(self.mlp(self.mlp_norm(x)))
 
 
-class LinearHeatmapDecoder(HeatmapDecoder):
-    """HeatmapDecoder's convolutions with no activation between them (the official
-    Decoder: 1x1 convolutions and x2 bilinear upsampling only)."""
-
-    def forward(self, tokens: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
-        b, n, d = tokens.shape
-        g = math.isqrt(n)
-        x = tokens.transpose(1, 2).reshape(b, d, g, g)
-        for conv in self.convs[:-1]:
-            x = F.interpolate(conv(x), scale_factor=2.0, mode="bilinear", align_corners=False)
-        x = self.convs[-1](x)
-        if tuple(x.shape[-2:]) != tuple(size):
-            x = F.interpolate(x, size=size, mode="bilinear", align_corners=False)
-        return x[:, 0]
-
-
 class FoldsformerModel(nn.Module):
     """forward(frames (B, 1 + S, H, W), frames_valid (B, S)) -> (B, 2, H, W) logits
     (pick, place) at the input's resolution."""
@@ -132,10 +114,8 @@ class FoldsformerModel(nn.Module):
         if official:
             official_init(self.blocks)
         self.norm = nn.LayerNorm(width)
-        decoder = LinearHeatmapDecoder if config.decoder_activation == "none" \
-            else HeatmapDecoder
-        self.pick = decoder(2 * width, config.patch_size)
-        self.place = decoder(2 * width, config.patch_size)
+        self.pick = HeatmapDecoder(2 * width, config.patch_size, config.decoder_activation)
+        self.place = HeatmapDecoder(2 * width, config.patch_size, config.decoder_activation)
 
     def tokens(self, frames: torch.Tensor) -> torch.Tensor:
         """(B, T, H, W) -> (B, T, N, width) embedded patches, resized to image_size."""

@@ -26,7 +26,6 @@ from baselines.foldsformer.inputs import (  # noqa: E402
     stretched,
 )
 from baselines.foldsformer.method import FoldsformerMethod  # noqa: E402
-from baselines.foldsformer.model import LinearHeatmapDecoder  # noqa: E402
 from baselines.foldsformer.official_block import OfficialBlock  # noqa: E402
 from harness.camera import Camera  # noqa: E402
 from harness.types import Keyframe, Observation  # noqa: E402
@@ -131,7 +130,7 @@ def test_the_official_token_layout_is_a_reindexing_of_the_tokens():
 def test_the_official_initialisation_and_decoders():
     model = _model(SMALL_PAPER)
     assert isinstance(model.blocks[0], OfficialBlock)
-    assert isinstance(model.pick, LinearHeatmapDecoder)
+    assert model.pick.activation == model.place.activation == "none"  # no ReLU between
     assert not model.time.any()  # the official time embedding starts at zero
     for block in model.blocks:
         assert not block.temporal_fc.weight.any() and not block.temporal_fc.bias.any()
