@@ -13,6 +13,10 @@ A demonstration without a training step is stored too and counts toward the epis
 seed order: Deng and BiFold train one model on all five tasks (`All_{n}.pkl`). A dataset is
 cached by its generation parameters, so `harness run` generates it once.
 
+A killed run loses no finished rollout: each is kept in the cache as it finishes, and the
+next run with the same parameters rolls out only the rest (harness/protocol/
+finished_rollouts.py); the bytes are those of one uninterrupted run.
+
 Two processes asking for the same dataset take turns on a lock beside it: the second
 waits, then finds and checks the first one's dataset instead of writing it again.
 """
@@ -34,11 +38,14 @@ from harness.data import (
     dataset_path_for,
     software_versions,
 )
+from harness.data.cache import DIGEST_CHARS
 from harness.executors import Executor, get_executor
 from harness.protocol.episodes import RolloutResult, RolloutSpec
+from harness.protocol.finished_rollouts import FinishedRollouts
 from harness.protocol.revisions import generator_revision_fields
 from harness.sim.config import get_preset
 from harness.util.counts import require_at_most, require_positive, require_seed
+from harness.util.jsonvalues import parameters_digest
 from harness.util.locks import exclusive_lock
 from harness.util.paths import writable_directory
 from tasks import expand_tasks, get_task
@@ -134,15 +141,19 @@ def _write_demos(config: DemoConfig, parameters: dict, path: Path,
              for name in expand_tasks(config.task) for e in range(config.episodes)]
     specs = [RolloutSpec.oracle(p, config.sim_preset, config.camera,
                                 str(config.cache_dir / "states")) for p in plans]
-    pending: dict[int, RolloutResult] = {}
+    # rollouts an earlier, interrupted run finished (harness/protocol/finished_rollouts.py)
+    store = FinishedRollouts(config.cache_dir / "demo-rollouts"
+                             / parameters_digest(parameters)[:DIGEST_CHARS])
+    pending: dict[int, RolloutResult] = store.load(len(specs))
+    missing = [k for k in range(len(specs)) if k not in pending]
     next_index, skipped = 0, []
-    bar = tqdm(total=len(plans), desc=f"demos ({config.task})", unit="ep",
-               disable=not config.progress)
+    bar = tqdm(total=len(plans), initial=len(pending), desc=f"demos ({config.task})",
+               unit="ep", disable=not config.progress)
     with DatasetWriter(path, parameters, software_versions()) as writer:
-        # rollouts finish out of order; episodes are written in seed order (same bytes)
-        for k, result in executor.rollouts(specs, config.workers):
-            pending[k] = result
-            bar.update()
+
+        def write_ready() -> None:
+            # rollouts finish out of order; episodes are written in seed order (same bytes)
+            nonlocal next_index
             while next_index in pending:
                 plan, result = plans[next_index], pending.pop(next_index)
                 episode = _episode(plan, result, config.camera)
@@ -151,7 +162,15 @@ def _write_demos(config: DemoConfig, parameters: dict, path: Path,
                 else:
                     writer.add_episode(episode)
                 next_index += 1
+
+        write_ready()
+        for j, result in executor.rollouts([specs[k] for k in missing], config.workers):
+            store.save(missing[j], result)
+            pending[missing[j]] = result
+            bar.update()
+            write_ready()
     bar.close()
+    store.remove()
     if skipped:
         print(f"warning: {len(skipped)} demo episodes diverged and were left out "
               f"({', '.join(skipped)})", file=sys.stderr)

@@ -125,3 +125,57 @@ def test_cached_dataset_with_a_deleted_chunk_is_refused(tmp_path, shared_cache, 
     err = capsys.readouterr().err.strip()
     assert err == (f"harness: error: {path} is corrupt: {chunk.relative_to(path).as_posix()} "
                    "is missing (the manifest lists it); delete it to regenerate it")
+
+
+class _Counting:
+    """The local executor, counting the rollouts it is asked for; with `stop_after`, a
+    KeyboardInterrupt once that many have finished (a user's Ctrl-C mid-run)."""
+
+    def __init__(self, stop_after: int | None = None) -> None:
+        from harness.executors.local import LocalExecutor
+
+        self.inner, self.stop_after, self.asked = LocalExecutor(), stop_after, 0
+
+    def rollouts(self, specs, workers):
+        self.asked += len(specs)
+        for done, item in enumerate(self.inner.rollouts(specs, workers), start=1):
+            yield item
+            if done == self.stop_after:
+                raise KeyboardInterrupt
+
+
+def test_an_interrupted_run_keeps_its_rollouts_and_resumes_to_the_same_bytes(
+        tmp_path, monkeypatch):
+    import harness.demos as demos
+
+    cache = tmp_path / "cache"
+    config = dict(task="corner", episodes=2, seed=0, sim_preset="tiny", cache_dir=cache,
+                  progress=False, workers=1)
+    whole = generate_demos(DemoConfig(**config, out=tmp_path / "whole"))
+    assert not (cache / "demo-rollouts").exists() or not any(
+        (cache / "demo-rollouts").iterdir()), "the store outlived its dataset"
+
+    interrupted = _Counting(stop_after=1)
+    monkeypatch.setattr(demos, "get_executor", lambda *a: interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        generate_demos(DemoConfig(**config, out=tmp_path / "resumed"))
+    assert not (tmp_path / "resumed").exists()
+    kept = list((cache / "demo-rollouts").rglob("*.pkl"))
+    assert len(kept) == 1
+
+    resumed = _Counting()
+    monkeypatch.setattr(demos, "get_executor", lambda *a: resumed)
+    path = generate_demos(DemoConfig(**config, out=tmp_path / "resumed"))
+    assert resumed.asked == 1  # only the rollout the first run had not finished
+    assert _files(path) == _files(whole)
+    assert not list((cache / "demo-rollouts").rglob("*.pkl"))
+
+
+def test_a_damaged_stored_rollout_is_dropped_not_trusted(tmp_path):
+    from harness.protocol.finished_rollouts import FinishedRollouts
+
+    store = FinishedRollouts(tmp_path / "store")
+    store.directory.mkdir()
+    (store.directory / "000000.pkl").write_bytes(b"half a pickle")
+    assert store.load(1) == {}
+    assert not (store.directory / "000000.pkl").exists()
