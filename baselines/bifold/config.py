@@ -11,7 +11,9 @@ from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar
 
 from baselines.common.options import (
+    HEATMAP_LOSSES,
     MINILM,
+    SMALL_RECIPE,
     FusionOptions,
     TextOptions,
     TrainingOptions,
@@ -77,6 +79,10 @@ class BiFoldConfig(TrainingOptions, FusionOptions, TextOptions):
     context_pad: "oldest" (padded slots first, black) or "end" (filled slots first,
     padded slots last and white: the official dummy frame, ones after normalisation).
     decoder_activation: "relu" between the decoder's convolutions, or "none".
+    heatmap_loss: "bce" (the options below shape it) or "cross_entropy", the `small`
+    recipe's (baselines/common/options.py `SMALL_RECIPE`): each map's cross-entropy over
+    its pixels (baselines/common/heatmaps.py `pick_place_cross_entropy`); the official
+    code's is the BCE, so `paper` keeps it.
     loss_maps: "mean" (one BCE averaged over both maps) or "sum" (pick BCE + place BCE).
     loss_input: "logits" (BCE with logits) or "sigmoid" (torch's BCELoss on the sigmoid
     maps, its log clamped at -100, so a saturated pixel gives no gradient).
@@ -94,7 +100,7 @@ class BiFoldConfig(TrainingOptions, FusionOptions, TextOptions):
 
     later_options: ClassVar[tuple[str, ...]] = (
         *TrainingOptions.later_options, *CHOICES, "fusion_norm", "token_types",
-        "mask_text_padding")
+        "mask_text_padding", "heatmap_loss")
 
     vision_model: str = SIGLIP_BASE
     vision_config: dict[str, Any] = field(default_factory=dict)
@@ -117,6 +123,7 @@ class BiFoldConfig(TrainingOptions, FusionOptions, TextOptions):
     mask_text_padding: bool = True
     context_pad: str = "oldest"
     decoder_activation: str = "relu"
+    heatmap_loss: str = "bce"
     loss_maps: str = "mean"
     loss_input: str = "logits"
     background: str = "rgb"
@@ -130,6 +137,12 @@ class BiFoldConfig(TrainingOptions, FusionOptions, TextOptions):
             check_choice(name, getattr(self, name), TRAIN_MODES)
         for name, valid in CHOICES.items():
             check_choice(name, getattr(self, name), valid)
+        check_choice("heatmap_loss", self.heatmap_loss, HEATMAP_LOSSES)
+        if self.heatmap_loss == "cross_entropy" and (self.loss_maps, self.loss_input) != (
+                "mean", "logits"):
+            raise ValueError("loss_maps and loss_input shape the BCE; heatmap_loss "
+                             "'cross_entropy' needs their defaults 'mean' and 'logits' (got "
+                             f"{self.loss_maps!r} and {self.loss_input!r})")
         if self.context_mask == "queries" and self.fusion_block != "official":
             raise ValueError("context_mask 'queries' needs fusion_block 'official' (torch's "
                              f"encoder masks keys only; got fusion_block {self.fusion_block!r})")
@@ -162,7 +175,8 @@ PRESETS: dict[str, BiFoldConfig] = {
     "small": BiFoldConfig(vision_model="", vision_config=SMALL_VISION, vision_train="full",
                           text_model=MINILM, text_train="frozen", text_max_length=24,
                           context_grad=False, fusion_layers=2, fusion_heads=8,
-                          fusion_dropout=0.0, epochs=15, batch_size=8, lr=3e-4),
+                          fusion_dropout=0.0, batch_size=8, heatmap_loss="cross_entropy",
+                          **SMALL_RECIPE),
     # The official code's computation (docs/bifold.md, "Against the official code"): its
     # bifold/conf/config.yaml, model/siglip_sequential.yaml, processor/default.yaml and
     # optim/adam.yaml. Where the paper's text differs the code wins: batch size 2 (the

@@ -1,5 +1,7 @@
 """BiFold's loss: BCE between the sigmoid heatmaps and the shared Gaussian targets (sigma
-5 px, baselines/common/heatmaps.py) of the acting (right) arm's pick and place.
+5 px, baselines/common/heatmaps.py) of the acting (right) arm's pick and place, or, with
+`heatmap_loss` "cross_entropy" (the `small` recipe), each map's cross-entropy over its
+pixels against the same targets.
 
 Two options (baselines/bifold/config.py) give the official code's form (bifold/losses/
 __init__.py `BCEGaussMap._single_loss`): `loss_maps` "sum" adds the pick map's mean BCE
@@ -18,7 +20,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from baselines.bifold.config import BiFoldConfig
-from baselines.common.heatmaps import gaussian_targets
+from baselines.common.heatmaps import gaussian_targets, pick_place_cross_entropy
 from baselines.common.readout import RIGHT
 from baselines.common.trainer import LossFn
 
@@ -32,6 +34,8 @@ def forward_batch(model: nn.Module, batch: dict[str, Any]) -> torch.Tensor:
 def map_losses(logits: torch.Tensor, target: torch.Tensor, config: BiFoldConfig
                ) -> torch.Tensor:
     """The loss of (B, 2, H, W) logits against targets of the same shape."""
+    if config.heatmap_loss == "cross_entropy":
+        return pick_place_cross_entropy(logits, target)
     if config.loss_input == "logits" and config.loss_maps == "mean":
         return F.binary_cross_entropy_with_logits(logits, target)
     if config.loss_input == "sigmoid":
@@ -47,7 +51,7 @@ def map_losses(logits: torch.Tensor, target: torch.Tensor, config: BiFoldConfig
 
 
 def loss_function(config: BiFoldConfig) -> LossFn:
-    """BCE of the (pick, place) logits against the Gaussian targets."""
+    """The (pick, place) logits' loss against the Gaussian targets (`map_losses`)."""
 
     def loss_fn(model: nn.Module, batch: dict[str, Any]) -> torch.Tensor:
         logits = forward_batch(model, batch)

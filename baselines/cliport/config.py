@@ -16,6 +16,7 @@ from typing import Any, ClassVar
 
 from baselines.common.options import (
     MINILM,
+    SMALL_RECIPE,
     TextOptions,
     TrainingOptions,
     check_at_least,
@@ -56,6 +57,7 @@ CLIP_PRECISIONS = ("float16", "float32")
 LOSS_REDUCTIONS = ("sum", "mean")
 AUGMENTATIONS = ("shared", "perturb")
 PICK_READOUTS = ("mask", "argmax")
+LABELS = ("one_hot", "gaussian")
 
 
 @dataclass(frozen=True)
@@ -84,7 +86,11 @@ class CLIPortConfig(TrainingOptions, TextOptions):
     sentence_pooling: "native" (the tower's own sentence embedding, CLIPort's) or
     "attention" (one learned transformer layer over the frozen tokens plus position
     embeddings, read at a class token, trained with the streams).
-    sigma_px (inherited) is unused: the losses are cross-entropies on one-hot labels.
+    labels: "one_hot" (the official code's: each cross-entropy's label is the
+    demonstrated pixel) or "gaussian", the `small` recipe's (baselines/common/options.py
+    `SMALL_RECIPE`): the label spread as the shared Gaussian target of sigma_px, as
+    `heatmap_cross_entropy` takes it (the place's in the unrotated bin). sigma_px
+    (inherited) is used by "gaussian" only.
 
     The options below keep, by default, what `small` and `tiny` compute; `paper` sets each
     to the official code's value (docs/cliport.md, "Against the official code").
@@ -115,7 +121,7 @@ class CLIPortConfig(TrainingOptions, TextOptions):
     later_options: ClassVar[tuple[str, ...]] = (
         *TrainingOptions.later_options, "architecture", "clip_config", "clip_batchnorm",
         "clip_precision", "loss_reduction", "augmentation", "perturb_theta_sigma",
-        "pick_readout")
+        "pick_readout", "labels")
 
     vision_model: str = CLIP_BASE
     vision_config: dict = field(default_factory=dict)
@@ -141,6 +147,7 @@ class CLIPortConfig(TrainingOptions, TextOptions):
     clip_batchnorm: str = "train"
     clip_precision: str = "float16"
     loss_reduction: str = "sum"
+    labels: str = "one_hot"
     augmentation: str = "shared"
     perturb_theta_sigma: float = 60.0
     pick_readout: str = "mask"
@@ -164,6 +171,7 @@ class CLIPortConfig(TrainingOptions, TextOptions):
         check_choice("clip_batchnorm", self.clip_batchnorm, CLIP_BATCHNORMS)
         check_choice("clip_precision", self.clip_precision, CLIP_PRECISIONS)
         check_choice("loss_reduction", self.loss_reduction, LOSS_REDUCTIONS)
+        check_choice("labels", self.labels, LABELS)
         check_choice("augmentation", self.augmentation, AUGMENTATIONS)
         check_choice("pick_readout", self.pick_readout, PICK_READOUTS)
         if self.perturb_theta_sigma < 0:
@@ -212,9 +220,10 @@ TINY_VISION = {"hidden_size": 32, "num_hidden_layers": 1, "num_attention_heads":
 # streams working at 96 px
 # (the heatmaps come back at 224; the 29 px crop is about CLIPort's 64 px at 224); one rotation,
 # since the harness's actions carry no gripper yaw (the label is always the unrotated bin).
-# 15 epochs are about 2,100 steps, a hundredth of CLIPort's, hence lr 1e-3 (on a fixed
-# batch of real samples it lowered both losses several times faster than 3e-4), with the
-# gradient norm clipped at 1 against the spikes it showed there. Sized for about 35 to 40
+# Training is the `small` recipe (baselines/common/options.py `SMALL_RECIPE`): 15 epochs
+# are about 2,100 steps, a hundredth of CLIPort's, and lr 1e-3 lowered both losses
+# several times faster than 3e-4 on a fixed batch of real samples, the gradient clipped at
+# 1 against the spikes it showed there. Sized for about 35 to 40
 # minutes of training on 2 idle cores, under the hour even if the second core gave no
 # speed-up (docs/cliport.md, "Speed": 112 px streams cost 1.4 times as much per step).
 SMALL_VISION = {"hidden_size": 128, "num_hidden_layers": 2, "num_attention_heads": 4,
@@ -232,7 +241,7 @@ PRESETS: dict[str, CLIPortConfig] = {
                            sentence_pooling="attention", image_size=96,
                            spatial_widths=[8, 16, 32, 64, 128],
                            semantic_widths=[64, 32, 16, 8], crop_size=29, n_rotations=1,
-                           epochs=15, batch_size=8, lr=1e-3, grad_clip=1.0),
+                           batch_size=8, labels="gaussian", **SMALL_RECIPE),
     # the official code (cliport/cfg/train.yaml, TwoStreamClipLingUNetLatTransporterAgent):
     # 36 rotations, 64 px crops, Adam lr 1e-4 on single samples in float32 with CLIP in
     # half precision, every training demonstration trained on (its validation episodes are

@@ -31,6 +31,7 @@ __all__ = [
     "gaussian_target",
     "gaussian_targets",
     "heatmap_cross_entropy",
+    "pick_place_cross_entropy",
     "pixel_centres",
     "rotated_crops",
     "uv_to_grid",
@@ -129,6 +130,15 @@ def heatmap_cross_entropy(logits: torch.Tensor, targets: torch.Tensor) -> torch.
     probs = targets.flatten(1).float()
     probs = probs / probs.sum(1, keepdim=True).clamp(min=1e-12)
     return -(probs * F.log_softmax(logits.flatten(1).float(), 1)).sum(1)
+
+
+def pick_place_cross_entropy(logits: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+    """The recipe's loss of a (B, 2, H, W) pick-and-place pair of heatmaps against (B, 2,
+    H, W) targets: the pick map's `heatmap_cross_entropy` plus the place map's, each
+    averaged over the batch (the sum, as a pick loss and a place loss are added in Deng's
+    and CLIPort's losses)."""
+    return (heatmap_cross_entropy(logits[:, 0], targets[:, 0]).mean()
+            + heatmap_cross_entropy(logits[:, 1], targets[:, 1]).mean())
 
 
 # -- read-out ------------------------------------------------------------------------------

@@ -150,3 +150,18 @@ class TrainingOptions:
 # the fields of TrainingOptions the trainer itself reads (the others shape the data)
 TRAINER_FIELDS = ("epochs", "batch_size", "lr", "weight_decay", "grad_clip", "lr_schedule",
                   "num_workers", "precision")
+
+
+# The one training recipe of every method's `small` preset, so that the CPU table compares
+# methods trained the same way (README.md, "How the `small` presets are trained"): AdamW
+# (no weight decay, as in the runs that found it) at 1e-3 on a half-cosine schedule, the
+# gradient norm clipped at 1, 15 epochs. It is Deng et al.'s `small` recipe, the one that
+# took its held-out places from 40-70 px misses to within 8 px (results/README.md,
+# "Deng et al."). With it go the recipe's losses: a cross-entropy over the pixels for every
+# heatmap head (baselines/common/heatmaps.py `heatmap_cross_entropy`) and a one-hot
+# cross-entropy for a head over points, each method's `heatmap_loss` / `pick_loss`.
+SMALL_RECIPE: dict[str, Any] = {"epochs": 15, "lr": 1e-3, "weight_decay": 0.0,
+                                "lr_schedule": "cosine", "grad_clip": 1.0}
+# a heatmap head's loss: "bce" (a sigmoid per pixel against the Gaussian target, the mean
+# over the map: the official losses of BiFold and Foldsformer) or "cross_entropy"
+HEATMAP_LOSSES = ("bce", "cross_entropy")

@@ -12,6 +12,7 @@ from typing import ClassVar
 
 from baselines.common.options import (
     MINILM,
+    SMALL_RECIPE,
     FusionOptions,
     TextOptions,
     TrainingOptions,
@@ -215,9 +216,9 @@ PRESETS: dict[str, DengConfig] = {
                        batch_size=4, lr=1e-3, val_fraction=0.0),
     "small": DengConfig(text_model=MINILM, text_max_length=24, gnn_blocks=SMALL_BLOCKS,
                         image_size=112, patch_size=8, fusion_dim=128, fusion_layers=2,
-                        fusion_heads=4, epochs=15, batch_size=16, lr=1e-3, grad_clip=1.0,
-                        lr_schedule="cosine", num_workers=1, pick_loss="cross_entropy",
-                        place_loss="cross_entropy"),
+                        fusion_heads=4, batch_size=16, num_workers=1,
+                        pick_loss="cross_entropy", place_loss="cross_entropy",
+                        **SMALL_RECIPE),
     # the official code's computation (docs/deng.md, "Against the official code"): its
     # train/train_configs/graphdepth_model.yaml (Adam at 1e-4, batch 15, 100 epochs, no
     # schedule, all demonstrations trained on, float32) and every quirk option at its

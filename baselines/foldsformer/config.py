@@ -15,6 +15,8 @@ from dataclasses import dataclass, replace
 from typing import ClassVar
 
 from baselines.common.options import (
+    HEATMAP_LOSSES,
+    SMALL_RECIPE,
     TrainingOptions,
     check_at_least,
     check_choice,
@@ -91,6 +93,10 @@ class FoldsformerConfig(TrainingOptions):
     target_centre: "subpixel" (the Gaussian at the label) or "pixel" (at the label's pixel,
         as the official make_gaussmap rounds it).
 
+    heatmap_loss: "bce" (the paper's and the official code's: BCE of the pick map plus BCE
+    of the place map) or "cross_entropy", the `small` recipe's (baselines/common/options.py
+    `SMALL_RECIPE`): each map's cross-entropy over its pixels.
+
     They came after the first checkpoints: one that lacks them trained with their defaults
     (`later_options`, baselines/common/options.py).
     """
@@ -98,7 +104,7 @@ class FoldsformerConfig(TrainingOptions):
     later_options: ClassVar[tuple[str, ...]] = (
         *TrainingOptions.later_options, "frame_value", "depth_camera_m", "depth_quantum_m",
         "subgoal_layout", "augment_frames", "block", "token_layout", "fusion_scale",
-        "weight_init", "decoder_activation", "target_centre")
+        "weight_init", "decoder_activation", "target_centre", "heatmap_loss")
 
     image_size: int = 224
     patch_size: int = 16
@@ -124,6 +130,7 @@ class FoldsformerConfig(TrainingOptions):
     weight_init: str = "torch"
     decoder_activation: str = "relu"
     target_centre: str = "subpixel"
+    heatmap_loss: str = "bce"
 
     @property
     def frames(self) -> int:
@@ -148,7 +155,8 @@ class FoldsformerConfig(TrainingOptions):
                             ("token_layout", TOKEN_LAYOUTS), ("fusion_scale", FUSION_SCALES),
                             ("weight_init", WEIGHT_INITS),
                             ("decoder_activation", DECODER_ACTIVATIONS),
-                            ("target_centre", TARGET_CENTRES)):
+                            ("target_centre", TARGET_CENTRES),
+                            ("heatmap_loss", HEATMAP_LOSSES)):
             check_choice(name, getattr(self, name), valid)
         for name in ("depth_camera_m", "depth_quantum_m"):
             if getattr(self, name) < 0:
@@ -161,12 +169,13 @@ PRESETS: dict[str, FoldsformerConfig] = {
                               val_fraction=0.0),
     # The CPU preset (docs/foldsformer.md, "Speed and the small budget"): the frames seen at
     # 160 px (10 x 10 patches, BiFold small's input), 4 blocks 128 wide with 4 heads instead
-    # of 8 x 256 x 16, no stochastic depth (4 blocks, 15 epochs), and BiFold small's 15
-    # epochs, batch 8, lr 3e-4. About 130 ms a sample on 2 idle cores, half of it the
-    # shared dataset's decoding: about 40 minutes for the 1,183 samples of --task all
-    # --demos 100.
+    # of 8 x 256 x 16, no stochastic depth (4 blocks, 15 epochs), batch 8, and the `small`
+    # recipe (baselines/common/options.py `SMALL_RECIPE`). About 130 ms a sample on 2 idle
+    # cores, half of it the shared dataset's decoding: about 40 minutes for the 1,183
+    # samples of --task all --demos 100.
     "small": FoldsformerConfig(image_size=160, patch_size=16, width=128, layers=4, heads=4,
-                               drop_path=0.0, epochs=15, batch_size=8, lr=3e-4),
+                               drop_path=0.0, batch_size=8, heatmap_loss="cross_entropy",
+                               **SMALL_RECIPE),
     # The official computation (docs/foldsformer.md, "Against the official code"): train.yaml's
     # sizes and training (the dataclass defaults), and every option at the official code's
     # value, float32 as its train.py.

@@ -1,7 +1,9 @@
 """Foldsformer's loss, the paper's: BCE of the pick heatmap plus BCE of the place heatmap
 against the shared Gaussian targets (sigma 5 px, baselines/common/heatmaps.py) of the
-acting (right) arm's labels. `target_centre="pixel"` (`paper`) puts each Gaussian's centre
-on its label's pixel, as the official make_gaussmap rounds the point to a pixel."""
+acting (right) arm's labels; `heatmap_loss` "cross_entropy" (the `small` recipe) takes
+each map's cross-entropy over its pixels instead. `target_centre="pixel"` (`paper`) puts
+each Gaussian's centre on its label's pixel, as the official make_gaussmap rounds the
+point to a pixel."""
 
 from __future__ import annotations
 
@@ -11,7 +13,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from baselines.common.heatmaps import gaussian_targets
+from baselines.common.heatmaps import gaussian_targets, pick_place_cross_entropy
 from baselines.common.readout import RIGHT
 from baselines.common.trainer import LossFn
 from baselines.foldsformer.config import FoldsformerConfig
@@ -23,7 +25,8 @@ def forward_batch(model: nn.Module, batch: dict[str, Any]) -> torch.Tensor:
 
 
 def loss_function(config: FoldsformerConfig) -> LossFn:
-    """BCE(pick) + BCE(place), each the mean over pixels and samples."""
+    """BCE(pick) + BCE(place), each the mean over pixels and samples, or the recipe's
+    cross-entropies (`heatmap_loss`)."""
 
     def loss_fn(model: nn.Module, batch: dict[str, Any]) -> torch.Tensor:
         logits = forward_batch(model, batch)
@@ -32,6 +35,8 @@ def loss_function(config: FoldsformerConfig) -> LossFn:
                                     config.sigma_px)
                    for key in ("pick_px", "place_px")]
         target = torch.stack(targets, 1).to(logits.device, logits.dtype)
+        if config.heatmap_loss == "cross_entropy":
+            return pick_place_cross_entropy(logits, target)
         return (F.binary_cross_entropy_with_logits(logits[:, 0], target[:, 0])
                 + F.binary_cross_entropy_with_logits(logits[:, 1], target[:, 1]))
 
