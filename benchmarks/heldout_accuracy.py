@@ -61,6 +61,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="the held-out episodes (default) or the trained-on ones")
     parser.add_argument("--max-episodes", type=int, default=None,
                         help="measure at most this many episodes (default: all)")
+    parser.add_argument("--json", type=Path, default=None,
+                        help="also write the table's numbers to this file")
     args = parser.parse_args(argv)
     if args.max_episodes is not None and args.max_episodes < 1:
         parser.error(f"--max-episodes must be at least 1 (got {args.max_episodes})")
@@ -109,7 +111,24 @@ def main(argv: list[str] | None = None) -> int:
     every_pick = [e for errors in pick_err.values() for e in errors]
     every_place = [e for errors in place_err.values() for e in errors]
     print(_row("all", every_pick, every_place))
+    if args.json is not None:
+        rows = {task: _numbers(pick_err[task], place_err[task]) for task in sorted(pick_err)}
+        rows["all"] = _numbers(every_pick, every_place)
+        args.json.write_text(json.dumps({"checkpoint": str(args.checkpoint),
+                                         "split": args.split, "episodes": len(episodes),
+                                         "tasks": rows}, indent=2) + "\n")
     return 0
+
+
+def _numbers(pick: list[float], place: list[float]) -> dict:
+    """One row's numbers: steps, and per head the median pixel error and the share (%)
+    within each of WITHIN_PX."""
+    def head(errors: list[float]) -> dict:
+        e = np.asarray(errors)
+        return {"median_px": round(float(np.median(e)), 2),
+                **{f"within_{px}px": round(100 * float(np.mean(e <= px)), 1)
+                   for px in WITHIN_PX}}
+    return {"steps": len(pick), "pick": head(pick), "place": head(place)}
 
 
 if __name__ == "__main__":
