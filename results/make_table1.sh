@@ -1,0 +1,96 @@
+#!/usr/bin/env bash
+# Table I at the paper's protocol, re-made from nothing or continued from where it stopped:
+# every method on every task and split, 50 episodes per split (seeds 0-49, the official
+# evaluations' count), at the default cloth preset, on one dataset (the 500 demonstrations
+# of `harness demos --task all --episodes 100`, seeds 0-99 of each task's train split) and
+# one code revision. Every stage skips what is done: the demonstrations resume from their
+# finished rollouts, a training from its last epoch, an evaluation from its records, and a
+# finished stage costs seconds.
+#
+# Order, so that the cheapest complete rows land first: the floors (noop, random), then the
+# oracle, then each learned method (its tuning trials on held-out demonstrations,
+# benchmarks/tune_small.py, the chosen checkpoint exported to results/checkpoints/, then
+# its evaluation). Wall times go to results/table1/timings.tsv.
+#
+#   bash results/make_table1.sh                     # everything, in that order
+#   STAGES="floors oracle" bash results/make_table1.sh
+#   METHODS="deng" STAGES="learned" bash results/make_table1.sh
+#   WORKERS=16 bash results/make_table1.sh          # on a bigger machine (docs/ray.md)
+#   harness table results/table1 --ci               # the table, with intervals
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+EPISODES="${EPISODES:-50}"
+DEMOS="${DEMOS:-100}"
+WORKERS="${WORKERS:-2}"
+CACHE="${CACHE:-.cache/fold-harness}"
+PRESET="${PRESET:-default}"  # the cloth preset; tiny for a smoke run of this script
+TUNE_ARGS="${TUNE_ARGS:-}"   # e.g. --method-preset tiny, for a smoke run
+STAGES="${STAGES:-demos floors oracle learned}"
+METHODS="${METHODS:-deng foldsformer cliport bifold_no_context bifold}"
+TASKS="${TASKS:-corner triangle half tshirt trousers}"
+OUT="${OUT:-results/table1}"
+mkdir -p "$OUT"
+
+# the configurations each method tries beyond the recipe (at most 3; README.md, "How the
+# `small` presets are trained"), as NAME='{json}' arguments of benchmarks/tune_small.py
+declare -A TRIALS=(
+  [deng]=""
+  [foldsformer]=""
+  [cliport]=""
+  [bifold_no_context]=""
+  [bifold]=""
+)
+
+timed() {  # timed LABEL COMMAND...: run it, append its wall seconds to timings.tsv
+  local label=$1 start
+  shift
+  start=$(date +%s)
+  "$@"
+  printf '%s\t%s\n' "$label" "$(( $(date +%s) - start ))" >> "$OUT/timings.tsv"
+}
+
+dataset() {  # the 500 demonstrations' directory (generated, or found in the cache)
+  harness demos --task all --episodes "$DEMOS" --workers "$WORKERS" --cache "$CACHE" \
+    --preset "$PRESET" \
+    | sed -n 's/^dataset: //p'
+}
+
+evaluate() {  # evaluate METHOD TASK [harness eval options...]
+  local method=$1 task=$2
+  shift 2
+  timed "eval $method $task" harness eval --method "$method" --task "$task" \
+    --episodes "$EPISODES" --workers "$WORKERS" --cache "$CACHE" --preset "$PRESET" \
+    --no-progress --out "$OUT/$method-$task" "$@"
+}
+
+for stage in $STAGES; do
+  case $stage in
+    demos)
+      timed "demos all $DEMOS" dataset > /dev/null ;;
+    floors)
+      for method in noop random; do
+        for task in $TASKS; do evaluate "$method" "$task"; done
+      done ;;
+    oracle)
+      for task in $TASKS; do evaluate oracle "$task"; done ;;
+    learned)
+      data=$(dataset)
+      for method in $METHODS; do
+        # shellcheck disable=SC2086  # the trials are separate arguments
+        timed "tune $method" python benchmarks/tune_small.py --method "$method" \
+          --dataset "$data" --work "$CACHE/tuning" --out "$OUT/../tuning" $TUNE_ARGS \
+          ${TRIALS[$method]}
+        chosen=$(python -c "import json,sys; print(json.load(open(sys.argv[1]))['chosen'])" \
+          "$OUT/../tuning/$method.json")
+        harness export --checkpoint "$CACHE/tuning/$method/$chosen" \
+          --out "$OUT/../checkpoints/$method-small"
+        for task in $TASKS; do
+          evaluate "$method" "$task" --checkpoint "$OUT/../checkpoints/$method-small"
+        done
+      done ;;
+    *)
+      echo "make_table1: unknown stage $stage; valid stages: demos floors oracle learned" >&2
+      exit 2 ;;
+  esac
+done
