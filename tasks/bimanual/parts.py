@@ -29,27 +29,30 @@ _SLEEVE_SEAM = 0.5 - 0.27
 _CROTCH = 0.5 + 0.15
 _BAND = 0.1
 _NECK_BOTTOM = 0.5 + 0.25
+# Vertices exactly on a cut (the side seam's armpit and shoulder, the crotch) belong to the
+# body: the cuts are strict by this margin, so rounding of u, v cannot move them.
+_EPS = 1e-9
 
 #: Per kind, rules tried in order: (part name, predicate on (u, v)); first match wins.
 PART_RULES: dict[str, tuple[Rule, ...]] = {
     "square": (),
     "rectangle": (),
     "tshirt": (
-        ("left sleeve", lambda u, v: u < _SLEEVE_SEAM),
-        ("right sleeve", lambda u, v: u > 1 - _SLEEVE_SEAM),
+        ("left sleeve", lambda u, v: u < _SLEEVE_SEAM - _EPS),
+        ("right sleeve", lambda u, v: u > 1 - _SLEEVE_SEAM + _EPS),
     ),
     "trousers": (
         ("waistband", lambda u, v: v >= 1 - _BAND),
-        ("left leg", lambda u, v: v < _CROTCH and u < 0.5),
-        ("right leg", lambda u, v: v < _CROTCH and u >= 0.5),
+        ("left leg", lambda u, v: v < _CROTCH - _EPS and u < 0.5),
+        ("right leg", lambda u, v: v < _CROTCH - _EPS and u >= 0.5),
     ),
     "skirt": (
         ("waistband", lambda u, v: v >= 1 - _BAND),
         ("hem", lambda u, v: v < _BAND),
     ),
     "top": (
-        ("left strap", lambda u, v: v > _NECK_BOTTOM and u < 0.5),
-        ("right strap", lambda u, v: v > _NECK_BOTTOM and u >= 0.5),
+        ("left strap", lambda u, v: v > _NECK_BOTTOM + _EPS and u < 0.5),
+        ("right strap", lambda u, v: v > _NECK_BOTTOM + _EPS and u >= 0.5),
     ),
 }
 BODY = "body"
