@@ -13,6 +13,7 @@ Needs matplotlib (the `pictures` extra). Deterministic: meshes and colours are f
 from __future__ import annotations
 
 import argparse
+import io
 from collections import Counter
 from pathlib import Path
 
@@ -22,6 +23,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 from matplotlib.collections import PolyCollection
 from matplotlib.patches import Patch
+from PIL import Image
 
 from harness.sim.garments import CLOTH_KINDS, make_cloth_mesh
 from tasks.bimanual.canonical import canonical_coordinates
@@ -59,8 +61,12 @@ def draw(kind: str, out: Path) -> Path:
     _panel(axes[1], mesh, parts, part_colours, f"{kind}: parts", {k: k for k in names})
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, metadata={"Software": None})
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png")
     plt.close(fig)
+    # A 64-colour palette keeps the committed pictures small (a few flat colours + edges).
+    image = Image.open(buffer).convert("RGB").quantize(colors=64, method=Image.Quantize.MEDIANCUT)
+    image.save(out, optimize=True)
     return out
 
 
