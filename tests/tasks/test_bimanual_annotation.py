@@ -334,6 +334,24 @@ def test_a_simulated_bimanual_fold_is_annotated_from_its_grasps() -> None:
         g = second_report.grasped_vertices[0]
         second = annotate_grasps("tshirt", c, x1, (g, x2[g]), None, random.Random(0))
     assert (first.kind, first.pick.location, first.place.location) == ("fold", "bottom", "top")
+    assert (first.pick.branch, first.place.branch) == (h.V_ONLY, h.V_ONLY)
     assert first.arm is None and "tshirt" in first.instruction
     assert second.pick.location == "bottom left" and second.arm == "left"
     assert second.instruction.endswith(" only using the left arm.")
+
+
+def test_the_pictures_script_draws_a_kind(tmp_path) -> None:
+    pytest.importorskip("matplotlib")
+    import importlib.util
+    from pathlib import Path
+
+    from PIL import Image
+
+    path = Path(__file__).resolve().parents[2] / "docs" / "bimanual_pictures.py"
+    spec = importlib.util.spec_from_file_location("bimanual_pictures", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    out = module.draw("tshirt", tmp_path / "tshirt.png")
+    image = Image.open(out)
+    assert image.size == (800, 300)
+    assert len(image.getcolors(256)) > 8  # the four locations, the parts, the edges
