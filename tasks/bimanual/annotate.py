@@ -21,7 +21,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 from tasks.bimanual.heuristics import Common, common_location
-from tasks.bimanual.locations import HORIZONTAL, PickerLocation, check_word
+from tasks.bimanual.locations import HORIZONTAL, PickerLocation, check_kind, check_word
 from tasks.bimanual.semantic import picker_location, place_vertices
 from tasks.bimanual.templates import ONE_ARM_SUFFIX, templates
 from tasks.language import choose, fill
@@ -48,12 +48,7 @@ class Annotation:
 
 
 def garment_word(kind: str) -> str:
-    try:
-        return GARMENT_WORDS[kind]
-    except KeyError:
-        raise ValueError(
-            f"unknown garment kind {kind!r}; valid kinds: {', '.join(GARMENT_WORDS)}"
-        ) from None
+    return GARMENT_WORDS[check_kind(kind)]
 
 
 def with_one_arm(instruction: str, arm: str) -> str:

@@ -39,6 +39,7 @@ from tasks.bimanual.locations import (
     HORIZONTAL,
     OPPOSITE,
     VERTICAL,
+    check_kind,
     check_location,
     check_word,
     opposite,
@@ -86,6 +87,7 @@ def common_location(l_v: str | None, l_h: str | None, r_v: str | None, r_h: str 
     if l_v is None and r_v is None:
         raise ValueError("an action needs at least one picker; both are None")
     check_word(action, ACTIONS, "action type")
+    check_kind(garment)
     if action == "place":
         if s_pick is None:
             raise ValueError("a 'place' needs the pick's semantic location s_pick")

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+#: The cloth kinds of `harness/sim/garments.py` (tests check the two lists agree).
+CLOTH_KINDS: tuple[str, ...] = ("square", "rectangle", "tshirt", "trousers", "skirt", "top")
 VERTICAL: tuple[str, ...] = ("top", "bottom")
 HORIZONTAL: tuple[str, ...] = ("left", "right")
 OPPOSITE: dict[str, str] = {"top": "bottom", "bottom": "top", "left": "right", "right": "left"}
@@ -36,6 +38,12 @@ def check_word(word: str, valid: tuple[str, ...], what: str) -> str:
     if word not in valid:
         raise ValueError(f"unknown {what} {word!r}; valid: {', '.join(valid)}")
     return word
+
+
+def check_kind(kind: str) -> str:
+    if kind not in CLOTH_KINDS:
+        raise ValueError(f"unknown garment kind {kind!r}; valid kinds: {', '.join(CLOTH_KINDS)}")
+    return kind
 
 
 def check_location(location: str) -> str:

@@ -23,6 +23,8 @@ from __future__ import annotations
 from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 
+from tasks.bimanual.locations import check_kind
+
 Rule = tuple[str, Callable[[float, float], bool]]
 
 _SLEEVE_SEAM = 0.5 - 0.27
@@ -82,12 +84,7 @@ def grasp_part(canonical: Sequence[Sequence[float]], vertex_ids: Iterable[int],
 
 
 def _rules(kind: str) -> tuple[Rule, ...]:
-    try:
-        return PART_RULES[kind]
-    except KeyError:
-        raise ValueError(
-            f"unknown garment kind {kind!r}; valid kinds: {', '.join(PART_RULES)}"
-        ) from None
+    return PART_RULES[check_kind(kind)]
 
 
 def _part(rules: tuple[Rule, ...], u: float, v: float) -> str:

@@ -25,7 +25,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
-from tasks.bimanual.locations import PickerLocation
+from tasks.bimanual.locations import CLOTH_KINDS, PickerLocation, check_kind
 
 
 @dataclass(frozen=True)
@@ -37,19 +37,11 @@ class Thresholds:
 
 
 #: Per category; all the official 0.5 (see the module docstring).
-THRESHOLDS: dict[str, Thresholds] = {
-    kind: Thresholds()
-    for kind in ("square", "rectangle", "tshirt", "trousers", "skirt", "top")
-}
+THRESHOLDS: dict[str, Thresholds] = {kind: Thresholds() for kind in CLOTH_KINDS}
 
 
 def thresholds_for(kind: str) -> Thresholds:
-    try:
-        return THRESHOLDS[kind]
-    except KeyError:
-        raise ValueError(
-            f"unknown garment kind {kind!r}; valid kinds: {', '.join(THRESHOLDS)}"
-        ) from None
+    return THRESHOLDS[check_kind(kind)]
 
 
 def picker_location(canonical: Sequence[Sequence[float]], vertex_ids: Iterable[int],

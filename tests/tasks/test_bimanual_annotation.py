@@ -22,8 +22,11 @@ from tasks.bimanual import (
     annotate_grasps,
     canonical_coordinates,
     grasp_part,
+    locations,
+    parts,
     picker_location,
     place_vertices,
+    semantic,
     template_set,
     templates,
     vertex_location,
@@ -31,6 +34,7 @@ from tasks.bimanual import (
     with_one_arm,
 )
 from tasks.bimanual import heuristics as h
+from tasks.bimanual.annotate import GARMENT_WORDS
 from tasks.language import template_fields
 from tasks.protocol_data import template_sets
 
@@ -46,6 +50,12 @@ def _kp(mesh: ClothMesh, name: str) -> int:
 
 
 # ---------------------------------------------------------------- canonical coordinates
+
+
+def test_every_table_covers_the_simulator_s_cloth_kinds() -> None:
+    assert locations.CLOTH_KINDS == CLOTH_KINDS
+    for table in (semantic.THRESHOLDS, parts.PART_RULES, GARMENT_WORDS):
+        assert set(table) == set(CLOTH_KINDS)
 
 
 @pytest.mark.parametrize("kind", CLOTH_KINDS)

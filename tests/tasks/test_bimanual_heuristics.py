@@ -98,6 +98,7 @@ def test_every_branch_has_a_case() -> None:
     (("top", "centre", "top", "left", "pick", "skirt"), r"'centre'.*left, right"),
     (("top", "left", "top", "left", "drag", "skirt"), r"'drag'.*pick, place"),
     (("top", "left", "top", "left", "place", "skirt"), r"needs the pick"),
+    (("top", "left", "top", "left", "pick", "dress"), r"'dress'.*square, rectangle, tshirt"),
     (("top", None, "top", "left", "pick", "skirt"), r"both words or neither"),
     ((None, None, None, None, "pick", "skirt"), r"at least one picker"),
 ])
