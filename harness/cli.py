@@ -1,4 +1,4 @@
-"""The `harness` command: list, demos, train, eval, run.
+"""The `harness` command: list, demos, train, export, eval, run.
 
 Every step of `run` is its own subcommand too, so a user can generate demonstrations once,
 train once and evaluate many times; each resumes or reuses finished work.
@@ -129,6 +129,15 @@ def build_parser() -> argparse.ArgumentParser:
     _method_options(train)
     _device(train)
     _executor_options(train)
+
+    export = sub.add_parser("export", help="a trained checkpoint as a release: its trained "
+                                           "weights and provenance, small enough to commit")
+    export.add_argument("--checkpoint", type=Path, required=True,
+                        help="the directory `harness train` wrote")
+    export.add_argument("--out", type=Path, required=True,
+                        help="release directory to write (a release there is replaced)")
+    export.add_argument("--method", default=None,
+                        help="the method (default: the one its training.json names)")
 
     ev = sub.add_parser("eval", help="evaluate a method on a task's splits")
     _common(ev)
@@ -374,6 +383,15 @@ def cmd_train(args: argparse.Namespace) -> Path:
     return args.out
 
 
+def cmd_export(args: argparse.Namespace) -> Path:
+    """The release of a training directory (harness/methods/release.py)."""
+    from harness.methods.release import export_checkpoint
+
+    out = export_checkpoint(args.checkpoint, args.out, args.method)
+    print(f"release: {out}")
+    return out
+
+
 def _preset_used(args: argparse.Namespace) -> str | None:
     """The preset the config was resolved from: --method-preset, or the method's default
     (None only for a method without presets); provenance names what was used."""
@@ -562,6 +580,8 @@ def main(argv: list[str] | None = None) -> int:
                 cmd_demos(args)
             elif args.command == "train":
                 cmd_train(args)
+            elif args.command == "export":
+                cmd_export(args)
             elif args.command == "eval":
                 evaluated = cmd_eval(args, args.checkpoint)
             elif args.command == "render":

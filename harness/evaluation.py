@@ -27,6 +27,7 @@ from harness.methods.base import Method, declared_subgoals
 from harness.methods.config import resolve_config
 from harness.methods.extras import learning_extra_line, missing_learning_module
 from harness.methods.registry import get_method
+from harness.methods.release import is_release, weights_digest
 from harness.protocol.episodes import (
     RolloutResult,
     RolloutSpec,
@@ -133,8 +134,9 @@ class EvalConfig:
             "camera": self.camera.to_dict(), "checkpoint": self.checkpoint,
             "method_config": self.method_config, "threshold_m": self.threshold_m,
             **generator_revision_fields(),  # plans and oracle (the simulator's: sim_config)
-            # only for a weights file, so that every other run keeps its identity: the
-            # file's bytes, since nothing in it records what it holds
+            # only for a weights file or a release, so that every other run keeps its
+            # identity: the weights' bytes (a file records nothing of what it holds; a
+            # release re-exported with other weights at the same path is another run)
             **weights_file_fields(self.checkpoint),
         }
 
@@ -397,7 +399,10 @@ def summarise(config: EvalConfig, records: list[dict]) -> dict:
 
 
 def weights_file_fields(checkpoint: str | None) -> dict:
-    """{"checkpoint_sha256": ...} for a weights file given as --checkpoint, else {}."""
+    """{"checkpoint_sha256": ...} for a weights file given as --checkpoint, or for a
+    release (the SHA-256 of its weights file, harness/methods/release.py), else {}."""
+    if checkpoint is not None and is_release(checkpoint):
+        return {"checkpoint_sha256": weights_digest(checkpoint)}
     if checkpoint is None or not Path(checkpoint).is_file():
         return {}
     stat = Path(checkpoint).stat()

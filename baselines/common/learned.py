@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from harness.methods.base import Method, Policy
+from harness.methods.release import is_release
 
 if TYPE_CHECKING:
     from baselines.common.learner import Learner
@@ -179,10 +180,15 @@ class LearnedMethod(Method):
         return self._policy(model, typed, self.context_frames)
 
     def load(self, directory: str | Path, seed: int = 0) -> Policy:
-        """Rebuild a policy saved by `LearnedPolicy.save` (a run's `checkpoint/`)."""
+        """Rebuild a policy saved by `LearnedPolicy.save` (a run's `checkpoint/`), or the
+        one a release of it holds (harness/methods/release.py), to the same bits."""
         from baselines.common.checkpoint import load_checkpoint, read_checkpoint
         from baselines.common.policy import POLICY_DIR, clear_text_caches
 
+        if is_release(directory):
+            from baselines.common.release import load_release
+
+            return load_release(self, directory)
         path = Path(directory) / POLICY_DIR
         info = read_checkpoint(path)
         config, frames = self.from_checkpoint(info.config)
@@ -191,3 +197,10 @@ class LearnedMethod(Method):
         clear_text_caches(model)
         return self._policy(model, config, frames, dict(info.config), info.data_digest,
                             info.epoch)
+
+    def export(self, checkpoint: Path, out: Path) -> Path:
+        """The release of the training directory `checkpoint` (its policy's trained
+        tensors less those the config rebuilds: baselines/common/release.py)."""
+        from baselines.common.release import export_release
+
+        return export_release(self, Path(checkpoint), Path(out))

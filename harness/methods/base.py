@@ -140,6 +140,14 @@ class Method(ABC):
         config = json.loads(path.read_text()).get("config", {}) if path.exists() else {}
         return self.build(config, seed)
 
+    def export(self, checkpoint: Path, out: Path) -> Path:
+        """Write the release of a training directory (harness/methods/release.py: what a
+        user needs to evaluate it, without optimiser state or what its config rebuilds) to
+        `out`, and return it; `load` must then take `out` as it takes `checkpoint`.
+        A method with nothing trained to keep has no release (ValueError)."""
+        raise ValueError(f"method {self.name!r} has no trained weights to export; "
+                         "`harness export` takes a learned method's training directory")
+
 
 def train_policy(method: Method, dataset: Any, config: dict[str, Any], out_dir: Path,
                  seed: int, device: str) -> Policy:

@@ -23,6 +23,7 @@ import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
+from harness.methods.release import is_release
 from harness.protocol.timings import TIMINGS, TRAINING_TIMING
 from harness.report.table_data import SUMMARY, find_summaries, load_summary, physics_of
 
@@ -92,10 +93,12 @@ def read_training(directory: Path) -> Training | None:
 
 
 def find_trainings(root: Path) -> list[Training]:
-    """Every training directory under `root` (training.json without a summary beside it)."""
+    """Every training directory under `root` (training.json without a summary beside it).
+    A release's training.json is a copy of its training directory's (harness/methods/
+    release.py), not another training: it would make the match of a run ambiguous."""
     found = []
     for path in sorted(root.rglob(TRAINING)):
-        if not (path.parent / SUMMARY).exists():
+        if not (path.parent / SUMMARY).exists() and not is_release(path.parent):
             training = read_training(path.parent)
             if training is not None:
                 found.append(training)
