@@ -1,13 +1,14 @@
 """What every learned method shares: config options, the text tower, the fusion transformer,
-the heatmap decoder, heatmaps, augmentation, checkpoints, the trainer and the policy
-skeleton.
+the heatmap decoder, heatmaps, augmentation, checkpoints and their releases, the trainer
+and the policy skeleton.
 
 Torch-only: this package imports torch, numpy, safetensors, transformers (the text tower),
 the standard library and `harness.data`, `harness.types`, `harness.camera`, the
-observation builder (`harness.protocol.demo_observations`) and the Policy interface
-(`harness.methods.base`), never the evaluation protocol
-(harness.evaluation, harness.protocol.episodes, harness.sim, harness.cli, tasks), so a method's
-training code cannot reach into what it is evaluated on. tests/baselines/common/
+observation builder (`harness.protocol.demo_observations`), the Policy interface
+(`harness.methods.base`) and the release format (`harness.methods.release`), never the
+evaluation protocol (harness.evaluation, harness.protocol.episodes, harness.sim,
+harness.cli, tasks), so a method's training code cannot reach into what it is evaluated
+on. tests/baselines/common/
 test_imports.py keeps it so.
 
 Submodules are imported explicitly (`from baselines.common.heatmaps import ...`), so that
@@ -32,6 +33,8 @@ Submodules are imported explicitly (`from baselines.common.heatmaps import ...`)
                  (u, v) = (column, row), pixel centres at +0.5)
     augment      rotation and shift of an image stack with its pixel labels, seeded
     checkpoint   save_checkpoint / read_checkpoint / load_checkpoint (safetensors)
+    release      export_release / load_release: a training directory's release (the
+                 trained tensors less those the config rebuilds; harness export)
     decoder      HeatmapDecoder: BiFold's 1x1-conv head with x2 upsampling, which Deng,
                  Foldsformer and BiFold share
     text         the text tower: loading (HF id, local dir, bundled MiniLM, random) and

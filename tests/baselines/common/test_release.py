@@ -121,16 +121,18 @@ def test_a_release_evaluates_to_the_training_directorys_records(name, trained, t
 @pytest.mark.parametrize("name", ["bifold", pytest.param("deng", marks=pytest.mark.slow),
                                   pytest.param("cliport", marks=pytest.mark.slow),
                                   pytest.param("foldsformer", marks=pytest.mark.slow)])
-def test_export_is_byte_deterministic_and_keeps_no_optimiser(name, trained, tmp_path):
+def test_export_is_byte_deterministic_and_keeps_no_optimiser(name, trained):
     run = trained(name)
-    again = tmp_path / "again"
-    assert main(["export", "--checkpoint", str(run.train), "--out", str(again)]) == 0
     files = sorted(p.name for p in run.release.iterdir())
     assert files == ["config.json", "model.safetensors", "release.json", "training.json",
                      "training_timing.json"]
-    assert sorted(p.name for p in again.iterdir()) == files
+    first = {file: (run.release / file).read_bytes() for file in files}
+    # exported again over the first release, which it replaces
+    assert main(["export", "--checkpoint", str(run.train), "--out", str(run.release)]) == 0
+    assert sorted(p.name for p in run.release.iterdir()) == files
     for file in files:
-        assert (again / file).read_bytes() == (run.release / file).read_bytes(), file
+        assert (run.release / file).read_bytes() == first[file], file
+    assert sorted(p.name for p in run.base.iterdir()) == ["release", "train"]  # no leftovers
     meta = json.loads((run.release / RELEASE_FILE).read_text())
     assert set(meta["sha256"]) == set(files) - {RELEASE_FILE}
     assert (run.release / "training.json").read_bytes() == (
