@@ -616,8 +616,8 @@ def main(argv: list[str] | None = None) -> int:
 
         if (module := missing_learning_module(err)) is None:
             raise
-        print(f"harness: error: {learning_extra_line(getattr(args, 'method', '?'), module)}",
-              file=sys.stderr)
+        name = getattr(args, "method", None) or "?"  # export's is optional
+        print(f"harness: error: {learning_extra_line(name, module)}", file=sys.stderr)
         return 2
     except OSError as err:  # the environment (disk, permissions), not a bug: one line
         where = f"{err.filename}: " if err.filename else ""
