@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass
 class ClothSetup:
     """The initial configuration of the cloth, drawn from the episode seed."""
 
-    kind: str  # "square" | "rectangle" | "tshirt" | "trousers"
+    kind: str  # "square" | "rectangle" | "tshirt" | "trousers" (bimanual: "skirt", "top")
     width_m: float  # canonical extent along x (before rotation)
     height_m: float  # canonical extent along y
     rotation_deg: float  # about the vertical axis, counter-clockwise seen from above
@@ -51,17 +51,71 @@ class StepPlan:
 
 
 @dataclass(frozen=True)
+class ArmPlan:
+    """What one arm of a bimanual step does, by Deng's oracle rule (as `StepPlan`):
+    pick = keypoint[pick_keypoint]; place = pick + gamma * (keypoint[place_keypoint] - pick)."""
+
+    pick_keypoint: int
+    place_keypoint: int
+    gamma: float
+
+
+@dataclass(frozen=True)
+class BimanualStepPlan:
+    """One pick-and-place of a bimanual task: each arm's move, `None` for an idle arm.
+
+    A separate type rather than new `StepPlan` fields, so that the unimanual plans (and the
+    cache keys made from `EpisodePlan.to_dict()`) keep their bytes. The fields shared with
+    `StepPlan` mean the same; `unseen_subtask` marks a held-out semantic location pair
+    (tasks/bimanual/suite.py). `pick_location` / `place_location` are the common
+    locations Algorithm 1 gave the annotation (`place_location` is "" for a sleeve step,
+    whose place the paper does not label); `template_kind` is its table ("sleeves",
+    "refine" or "fold").
+    """
+
+    index: int
+    instruction: str
+    left: ArmPlan | None
+    right: ArmPlan | None
+    lift_height_m: float
+    speed_scale: float
+    method_acts: bool
+    subtask: str  # "<pick location> -> <place location>" (sleeves: "<side> sleeve")
+    seen_template: bool
+    primitive: str  # "bimanual" (both arms) or "one_arm"
+    unseen_subtask: bool
+    pick_location: str
+    place_location: str
+    template_kind: str
+
+    def __post_init__(self) -> None:
+        if self.left is None and self.right is None:
+            raise ValueError(f"bimanual step {self.index} moves no arm")
+
+    @property
+    def arms(self) -> dict[str, ArmPlan]:
+        """The acting arms' moves, in the order ("left", "right") of `harness.types.ARMS`."""
+        return {name: arm for name, arm in (("left", self.left), ("right", self.right))
+                if arm is not None}
+
+    @property
+    def max_arms(self) -> int:
+        """How many arms a method may move on this step (a unimanual step allows one)."""
+        return 2
+
+
+@dataclass(frozen=True)
 class EpisodePlan:
     task: str
     split: str  # "train" | "si" | "usi" | "ut"
     seed: int
     subtask: str  # sub-tasks of the method's steps, "+"-joined in step order (ut: held-out)
     cloth: ClothSetup
-    steps: tuple[StepPlan, ...]
+    steps: tuple[StepPlan | BimanualStepPlan, ...]
 
     def to_dict(self) -> dict:
         return asdict(self)
 
-    def method_steps(self) -> tuple[StepPlan, ...]:
+    def method_steps(self) -> tuple[StepPlan | BimanualStepPlan, ...]:
         """The steps the method performs (in `train`: the steps kept as demonstrations)."""
         return tuple(s for s in self.steps if s.method_acts)

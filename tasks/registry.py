@@ -4,6 +4,12 @@ Tasks register themselves with `@register_task("name")` (as ManiSkill's `@regist
 `get_task(name)` returns a shared instance and `list_tasks()` the names in registration
 order, which for the built-ins is the column order of the paper's Table I.
 
+Suites: every task belongs to one suite, "unimanual" unless `register_task(name,
+suite=...)` says otherwise. The bimanual tasks (tasks/bimanual/suite.py, docs/bimanual.md)
+are suite "bimanual". `list_tasks()` and the pseudo-task `all` are the unimanual suite (the
+five of Table I and any plugin's), so that what Deng and BiFold train on "all tasks" and
+every key made from that list keep their meaning; `list_tasks(suite=None)` names every suite.
+
 Seed rule (train and test never overlap): every random draw of a plan comes from
 `random.Random(stream_seed(task, split, seed))`, a 64-bit value hashed from all three. The
 split is part of the key, so `plan("train", 7)` and `plan("si", 7)` use unrelated streams and
@@ -42,26 +48,42 @@ class Task(Protocol):
 
 T = TypeVar("T")
 
+#: The suites a task may belong to (see the module docstring).
+SUITES: tuple[str, ...] = ("unimanual", "bimanual")
+DEFAULT_SUITE = "unimanual"
+
 _REGISTRY: dict[str, Callable[[], Task]] = {}
 _INSTANCES: dict[str, Task] = {}
+_SUITE: dict[str, str] = {}
 
 
-def register_task(name: str) -> Callable[[T], T]:
+def register_task(name: str, suite: str = DEFAULT_SUITE) -> Callable[[T], T]:
     """Class decorator: register a task factory (a class with a no-argument constructor)."""
+    if suite not in SUITES:
+        raise ValueError(f"unknown suite {suite!r}; valid suites: {', '.join(SUITES)}")
 
     def deco(cls: T) -> T:
         if name in _REGISTRY:
             raise ValueError(f"task {name!r} is already registered")
         _REGISTRY[name] = cls  # type: ignore[assignment]
+        _SUITE[name] = suite
         cls.name = name  # type: ignore[attr-defined]
         return cls
 
     return deco
 
 
-def list_tasks() -> list[str]:
-    """Registered task names in registration order."""
-    return list(_REGISTRY)
+def list_tasks(suite: str | None = DEFAULT_SUITE) -> list[str]:
+    """Registered task names of `suite` in registration order (None: every suite)."""
+    if suite is not None and suite not in SUITES:
+        raise ValueError(f"unknown suite {suite!r}; valid suites: {', '.join(SUITES)}")
+    return [n for n in _REGISTRY if suite is None or _SUITE[n] == suite]
+
+
+def task_suite(name: str) -> str:
+    """The suite of task `name` ("unimanual" or "bimanual")."""
+    get_task(name)  # a one-line error for an unknown name
+    return _SUITE[name]
 
 
 def get_task(name: str) -> Task:
@@ -76,10 +98,11 @@ def get_task(name: str) -> Task:
 def expand_tasks(name: str) -> tuple[str, ...]:
     """The tasks a `--task` value names: one task, or every task for `ALL_TASKS`.
 
-    Deng et al. and BiFold train one model on all five tasks; `all` is that pseudo-task.
+    Deng et al. and BiFold train one model on all five tasks; `all` is that pseudo-task
+    (the unimanual suite: a bimanual task is named on its own).
     """
     if name == ALL_TASKS:
-        return tuple(_REGISTRY)
+        return tuple(list_tasks())
     if name not in _REGISTRY:
         raise ValueError(f"unknown task {name!r}; valid tasks: "
                          f"{', '.join([*_REGISTRY, ALL_TASKS])}")
