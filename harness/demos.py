@@ -88,8 +88,8 @@ class DemoConfig:
                 "camera": self.camera.to_dict(), **generator_revision_fields()}
 
 
-#: the arm the oracle acts with: `OraclePolicy` returns `Action.single` (the right arm);
-#: `StepOutcome` records the acting arm's pixels without naming it
+#: the arm the oracle acts with on a unimanual step: `OraclePolicy` returns `Action.single`
+#: (the right arm); a bimanual step's arms are named in `StepOutcome.arms`
 ORACLE_ARM = "right"
 
 
@@ -107,12 +107,17 @@ def _episode(plan: EpisodePlan, result: RolloutResult, camera: Camera) -> DemoEp
         if o.frame is None or o.pick_px is None or o.index != step.index:
             raise RuntimeError(f"{plan.task}/{plan.seed} step {step.index}: the oracle's "
                                "step has no frame or action")
-        steps.append(DemoStep.one_arm(
-            ORACLE_ARM, o.pick_px, o.place_px, o.pick_world, o.place_world,
-            instruction=o.instruction, subtask=step.subtask, index=step.index,
-            training=step.method_acts, rgb=o.frame.rgb, depth=o.frame.depth,
-            mask=o.frame.mask, positions_before=o.positions_before,
-            positions_after=o.positions_after))
+        fields = dict(instruction=o.instruction, subtask=step.subtask, index=step.index,
+                      training=step.method_acts, rgb=o.frame.rgb, depth=o.frame.depth,
+                      mask=o.frame.mask, positions_before=o.positions_before,
+                      positions_after=o.positions_after)
+        if hasattr(step, "arms"):  # a bimanual step: the arms the oracle moved, by name
+            steps.append(DemoStep.from_arms(
+                {a.arm: (a.pick_px, a.place_px, a.pick_world, a.place_world) for a in o.arms},
+                **fields))
+        else:
+            steps.append(DemoStep.one_arm(ORACLE_ARM, o.pick_px, o.place_px, o.pick_world,
+                                          o.place_world, **fields))
     final = result.final_frame
     return DemoEpisode(task=plan.task, subtask=plan.subtask, split=plan.split, seed=plan.seed,
                        cloth=asdict(plan.cloth), camera=camera.to_dict(), steps=tuple(steps),

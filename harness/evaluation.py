@@ -37,6 +37,8 @@ from harness.protocol.metrics import (
     SUCCESS_THRESHOLD_M,
     mask_iou,
     mean_vertex_distance,
+    step_success,
+    success_rule,
     summarise_split,
 )
 from harness.protocol.records import (
@@ -207,14 +209,17 @@ def score_episode(plan: EpisodePlan, episode: int, result: RolloutResult,
         if outcome is not None and outcome.mask_after is not None \
                 and reference.mask_after is not None:
             iou = mask_iou(outcome.mask_after, reference.mask_after[i])
+        rule = success_rule(step)
         record["steps"].append({
             "index": step.index, "method_acts": step.method_acts,
             "instruction": step.instruction, "subtask": step.subtask,
-            "error_m": error, "success": error is not None and error < threshold_m,
+            "error_m": error, "success": step_success(rule, error, iou, threshold_m),
             "mask_iou": iou,
             "grasped_vertices": None if outcome is None else outcome.grasped,
             "repaired_steps": None if outcome is None else outcome.repaired_steps,
         })
+        if rule != "error":  # only then: unimanual records keep their bytes
+            record["steps"][-1]["success_rule"] = rule
         if outcome is not None and outcome.failure is not None:  # refused, never executed
             record["steps"][-1].update(success=False, failure=outcome.failure,
                                        failure_detail=outcome.failure_detail)

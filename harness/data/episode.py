@@ -154,6 +154,26 @@ class DemoStep:
         active[row] = True
         return cls(arm_active=active, **arrays, **fields)  # type: ignore[arg-type]
 
+    @classmethod
+    def from_arms(cls, moves: Mapping[str, tuple[object, object, object, object]],
+                  **fields: object) -> DemoStep:
+        """A step where the arms `moves` names act, each with (pick_px, place_px,
+        pick_world, place_world); the arms it leaves out are idle. Bimanual tasks' steps
+        (docs/bimanual.md) are made here, with one or both arms."""
+        unknown = [a for a in moves if a not in ARMS]
+        if unknown or not moves:
+            raise ValueError(f"unknown or no arms {unknown or list(moves)}; valid arms: "
+                             f"{', '.join(ARMS)}")
+        arrays = {name: np.zeros((2, dim), np.float64)
+                  for name, dim in zip(_ARM_ROWS, (2, 2, 3, 3), strict=True)}
+        active = np.zeros(2, bool)
+        for arm, values in moves.items():
+            row = ARMS.index(arm)
+            active[row] = True
+            for name, value in zip(_ARM_ROWS, values, strict=True):
+                arrays[name][row] = np.asarray(value, np.float64)
+        return cls(arm_active=active, **arrays, **fields)  # type: ignore[arg-type]
+
     @property
     def arms(self) -> tuple[str, ...]:
         """Names of the acting arms, in `ARMS` order."""

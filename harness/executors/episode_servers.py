@@ -33,7 +33,7 @@ import numpy as np
 
 from harness.methods.base import Method, Policy
 from harness.methods.registry import get_method
-from harness.protocol.action_checks import check_action
+from harness.protocol.action_checks import check_action, task_max_arms
 from harness.protocol.episodes import (
     MethodError,
     Reply,
@@ -105,7 +105,7 @@ class SharedPolicy:
 def answer_one(policy: Policy, obs: Observation, camera) -> Reply:
     """One `act`, checked; the method's exception becomes its episode's error."""
     try:
-        return _checked(policy.act(obs), camera)
+        return _checked(policy.act(obs), camera, obs.task)
     except Exception as exc:
         return MethodError.current(exc, obs.step_index)
 
@@ -120,13 +120,14 @@ def answer_batch(policy: Policy, observations: list[Observation], camera_of) -> 
                              f"{len(observations)} observations")
     except Exception:
         return [answer_one(policy, obs, camera_of(obs)) for obs in observations]
-    return [_checked(a, camera_of(o)) for a, o in zip(actions, observations, strict=True)]
+    return [_checked(a, camera_of(o), o.task)
+            for a, o in zip(actions, observations, strict=True)]
 
 
-def _checked(action: object, camera) -> Reply:
+def _checked(action: object, camera, task: str) -> Reply:
     """The action, or its refusal: anything that is not a valid Action never reaches a
-    server (it might not even be picklable)."""
-    refusal = check_action(action, camera)
+    server (it might not even be picklable). A bimanual task allows both arms."""
+    refusal = check_action(action, camera, task_max_arms(task))
     return refusal if refusal is not None else action  # type: ignore[return-value]
 
 

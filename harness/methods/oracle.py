@@ -3,6 +3,11 @@
 pick = keypoint[pick]; place = pick + gamma * (keypoint[place] - pick), with keypoints
 re-read from the simulator at every step. It reads `Observation.privileged`, which the
 harness fills only for privileged methods (and for oracle-performed steps).
+
+A bimanual step (`tasks.plan.BimanualStepPlan`) applies the same rule to each acting arm's
+`ArmPlan` and returns a two-arm (or one-arm) action: the simulator moves both grippers
+together (harness/sim/pybullet_backend.py `pick_and_place`). A unimanual step takes the
+path it always took, with the right arm (`Action.single`).
 """
 
 from __future__ import annotations
@@ -13,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from harness.methods.base import Method, Policy, check_config_keys
-from harness.types import Action, Observation
+from harness.types import Action, Observation, PixelPickPlace
 
 
 def oracle_world_targets(observation: Observation) -> tuple[np.ndarray, np.ndarray]:
@@ -25,6 +30,18 @@ def oracle_world_targets(observation: Observation) -> tuple[np.ndarray, np.ndarr
     pick = keypoints[step.pick_keypoint]
     place = pick + step.gamma * (keypoints[step.place_keypoint] - pick)
     return pick, place
+
+
+def oracle_arm_targets(observation: Observation) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """World pick and place points per acting arm of a bimanual step, in ARMS order."""
+    if observation.privileged is None:
+        raise RuntimeError("the oracle needs privileged keypoints; the harness gave none")
+    keypoints = observation.privileged.keypoints_world
+    out = {}
+    for name, arm in observation.privileged.step.arms.items():  # type: ignore[union-attr]
+        pick = keypoints[arm.pick_keypoint]
+        out[name] = pick, pick + arm.gamma * (keypoints[arm.place_keypoint] - pick)
+    return out
 
 
 class OraclePolicy(Policy):
@@ -40,6 +57,9 @@ class OraclePolicy(Policy):
         self.rng = np.random.default_rng(self.seed)
 
     def act(self, observation: Observation) -> Action:
+        if observation.privileged is not None and isinstance(
+                getattr(observation.privileged.step, "arms", None), dict):
+            return self._act_bimanual(observation)
         pick, place = oracle_world_targets(observation)
         if self.pick_offset_m > 0.0:
             angle = self.rng.uniform(0.0, 2.0 * np.pi)
@@ -47,6 +67,18 @@ class OraclePolicy(Policy):
             pick, place = pick + offset, place + offset
         camera = observation.camera
         return Action.single(camera.world_to_pixel(pick), camera.world_to_pixel(place))
+
+    def _act_bimanual(self, observation: Observation) -> Action:
+        camera = observation.camera
+        arms = {}
+        for name, (pick, place) in oracle_arm_targets(observation).items():
+            if self.pick_offset_m > 0.0:
+                angle = self.rng.uniform(0.0, 2.0 * np.pi)
+                offset = self.pick_offset_m * np.array([np.cos(angle), np.sin(angle), 0.0])
+                pick, place = pick + offset, place + offset
+            arms[name] = PixelPickPlace(tuple(map(float, camera.world_to_pixel(pick))),
+                                        tuple(map(float, camera.world_to_pixel(place))))
+        return Action(**arms)
 
     def describe(self) -> dict[str, Any]:
         return {"policy": "oracle", "config": {"pick_offset_m": self.pick_offset_m}}

@@ -40,6 +40,17 @@ def _pixel(value: object) -> tuple[float, float] | None:
     return float(value[0]), float(value[1])
 
 
+def task_max_arms(task: str) -> int:
+    """How many arms a task's steps may move: two in the bimanual suite (docs/bimanual.md),
+    one otherwise (a task the registry does not know, a plugin's, is unimanual)."""
+    from tasks.registry import task_suite
+
+    try:
+        return 2 if task_suite(task) == "bimanual" else 1
+    except ValueError:
+        return 1
+
+
 def check_action(action: object, camera: Camera, max_arms: int = 1) -> Refusal | None:
     """None when `action` may be executed, else why it is refused.
 

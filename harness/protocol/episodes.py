@@ -30,7 +30,7 @@ from harness.camera import Camera
 from harness.methods.base import Method, Policy
 from harness.methods.oracle import OraclePolicy
 from harness.methods.registry import get_method
-from harness.protocol.action_checks import Refusal, check_action
+from harness.protocol.action_checks import Refusal, check_action, task_max_arms
 from harness.protocol.actions import action_to_moves
 from harness.protocol.observations import observation_at
 from harness.sim.config import get_preset
@@ -65,6 +65,17 @@ class RolloutSpec:
                    state_cache=state_cache, keep_frames=True)
 
 
+@dataclass(frozen=True)
+class ArmOutcome:
+    """What one arm did in a step: its pixels and the world points they were lifted to."""
+
+    arm: str  # "left" or "right" (harness.types.ARMS)
+    pick_px: tuple[float, float]
+    place_px: tuple[float, float]
+    pick_world: tuple[float, float, float]
+    place_world: tuple[float, float, float]
+
+
 @dataclass
 class StepOutcome:
     index: int
@@ -83,6 +94,9 @@ class StepOutcome:
     failure_detail: str | None = None
     # physics steps repaired as self-collision glitches (harness/sim/pybullet_backend.py)
     repaired_steps: int = 0
+    # every acting arm, in ARMS order; `pick_px` ... `place_world` above are the first one's
+    # (a unimanual step's only arm), kept as they were for the readers of one arm
+    arms: tuple[ArmOutcome, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -185,7 +199,7 @@ def rollout(spec: RolloutSpec, after_act: AfterAct | None = None) -> RolloutResu
                 after_act(policy, obs)
         except Exception as exc:
             return MethodError.current(exc, obs.step_index)
-        return check_action(action, spec.camera) or action
+        return check_action(action, spec.camera, task_max_arms(spec.plan.task)) or action
 
     return run_episode(spec, act, privileged=method.privileged)
 
@@ -251,7 +265,8 @@ def run_episode(spec: RolloutSpec, act_for_method: Callable[[Observation], Reply
                 continue
             action = reply
             moves = action_to_moves(action, spec.camera, frame.depth)
-            arm = next(iter(action.arms().values()))
+            acting = action.arms()  # in ARMS order, as `moves`
+            arm = next(iter(acting.values()))
             try:
                 report = sim.pick_and_place(moves, _params(step, config.gripper_speed))
                 after = sim.positions()
@@ -267,6 +282,8 @@ def run_episode(spec: RolloutSpec, act_for_method: Callable[[Observation], Reply
                 positions_before=before, positions_after=after,
                 frame=acted_on if spec.keep_frames else None, mask_after=frame.mask,
                 repaired_steps=report.repaired_steps,
+                arms=tuple(ArmOutcome(name, pp.pick, pp.place, move.pick, move.place)
+                           for (name, pp), move in zip(acting.items(), moves, strict=True)),
             ))
             history.append(Keyframe(acted_on.rgb, acted_on.depth, acted_on.mask,
                                     step.instruction))

@@ -6,6 +6,11 @@ succeeds when the error is below the threshold (0.0125 m: two SoftGym particle r
 BiFold's evaluator also records the IoU of the cloth mask with the oracle's mask after
 each step. See docs/protocol.md ("Success") and the README's metric section.
 
+Bimanual tasks (docs/bimanual.md) are scored as the paper's Table III scores its bimanual
+simulation: the same per-step error and mask IoU against the oracle's step, and a step
+succeeds when its IoU is at least 0.8 (`IOU_SUCCESS_THRESHOLD`, "Success_{IoU >= 80}"); the
+error is reported, not thresholded (`step_success`).
+
 Three rates per split, because the paper's number mixes the method's steps with the
 oracle's (docs/protocol.md):
 
@@ -24,6 +29,24 @@ import numpy as np
 SUCCESS_THRESHOLD_M = 0.0125
 RATES: tuple[str, ...] = ("success_rate", "method_step_success_rate", "episode_success_rate")
 DEFAULT_RATE = "success_rate"  # the paper's definition: every step, oracle steps included
+#: Table III's bimanual success: the step's cloth mask overlaps the oracle's by IoU >= 0.8.
+IOU_SUCCESS_THRESHOLD = 0.8
+#: How a step is judged: Deng's vertex error (Table I) or Table III's mask IoU.
+SUCCESS_RULES: tuple[str, ...] = ("error", "iou")
+
+
+def success_rule(step: object) -> str:
+    """"iou" for a bimanual step (a `tasks.plan.BimanualStepPlan`), "error" otherwise."""
+    return "iou" if hasattr(step, "arms") else "error"
+
+
+def step_success(rule: str, error: float | None, iou: float | None, threshold_m: float) -> bool:
+    """Whether a step succeeded under `rule`; a step with no value (lost) fails."""
+    if rule == "iou":
+        return iou is not None and iou >= IOU_SUCCESS_THRESHOLD
+    if rule == "error":
+        return error is not None and error < threshold_m
+    raise ValueError(f"unknown success rule {rule!r}; valid: {', '.join(SUCCESS_RULES)}")
 
 
 def mean_vertex_distance(positions: np.ndarray, reference: np.ndarray) -> float:
