@@ -28,7 +28,9 @@ from tasks import get_task, list_tasks
 
 ARM_COLOURS = {"left": (30, 110, 255), "right": (255, 120, 0)}
 CAPTION_LINES, LINE = 5, 12
-SEEDS = {"bimanual_tshirt": 1, "bimanual_trousers": 0, "bimanual_skirt": 0,
+#: The si seed drawn per task: one that shows the task's kinds of step (T-shirt seed 9: both
+#: sleeves at once, a one-arm refinement, the hem up with both arms).
+SEEDS = {"bimanual_tshirt": 9, "bimanual_trousers": 0, "bimanual_skirt": 0,
          "bimanual_top": 0, "bimanual_towel": 0}
 
 
@@ -102,8 +104,10 @@ def main() -> None:
     parser.add_argument("--split", default="si")
     parser.add_argument("--size", type=int, default=320, help="camera image size")
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "images")
+    parser.add_argument("--task", action="append", choices=list_tasks(suite="bimanual"),
+                        help="only this task (repeatable; default: every bimanual task)")
     args = parser.parse_args()
-    for task in list_tasks(suite="bimanual"):
+    for task in args.task or list_tasks(suite="bimanual"):
         plan = get_task(task).plan(args.split, SEEDS.get(task, 0))
         camera = Camera(width=args.size, height=args.size)
         result = run_isolated(rollout, RolloutSpec.oracle(plan, args.preset, camera, None))

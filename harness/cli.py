@@ -216,7 +216,7 @@ def cmd_list() -> None:
     from harness.methods.registry import get_method, list_methods
     from tasks.registry import SPLITS, get_task, list_tasks
 
-    tasks = {name: get_task(name).describe() for name in list_tasks()}
+    tasks = {name: get_task(name).describe() for name in list_tasks(suite=None)}
     methods = list_methods()
     width = max(len(name) for name in [*tasks, *methods])  # plugins' names included
     cloth_width = max(len(info["cloth"]) for info in tasks.values())

@@ -68,6 +68,7 @@ def test_bad_seed_error(bad: object) -> None:
 def test_register_task_decorator(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(registry_mod, "_REGISTRY", dict(registry_mod._REGISTRY))
     monkeypatch.setattr(registry_mod, "_INSTANCES", {})
+    monkeypatch.setattr(registry_mod, "_SUITE", dict(registry_mod._SUITE))
 
     @register_task("dummy")
     class Dummy:
@@ -131,6 +132,7 @@ def test_public_api_works_as_the_package_docstring_shows(monkeypatch: pytest.Mon
     # a plugin task registered through the exported decorator is a task like the others
     monkeypatch.setattr(registry_mod, "_REGISTRY", dict(registry_mod._REGISTRY))
     monkeypatch.setattr(registry_mod, "_INSTANCES", {})
+    monkeypatch.setattr(registry_mod, "_SUITE", dict(registry_mod._SUITE))
 
     @api.register_task("napkin")
     class Napkin:
@@ -149,4 +151,6 @@ def test_public_api_works_as_the_package_docstring_shows(monkeypatch: pytest.Mon
 
 PUBLIC_NAMES = ["ALL_TASKS", "SPLITS", "TEST_SPLITS", "ClothSetup", "EpisodePlan", "StepPlan",
                 "Task", "expand_tasks", "get_task", "list_tasks", "register_task",
-                "stream_seed", "validate_split"]
+                "stream_seed", "validate_split",
+                # the bimanual suite (docs/bimanual.md), added without changing the above
+                "SUITES", "ArmPlan", "BimanualStepPlan", "task_suite"]
