@@ -74,6 +74,7 @@ class ArmOutcome:
     place_px: tuple[float, float]
     pick_world: tuple[float, float, float]
     place_world: tuple[float, float, float]
+    grasped: tuple[int, ...] = ()  # the mesh vertices this arm's gripper held
 
 
 @dataclass
@@ -282,8 +283,11 @@ def run_episode(spec: RolloutSpec, act_for_method: Callable[[Observation], Reply
                 positions_before=before, positions_after=after,
                 frame=acted_on if spec.keep_frames else None, mask_after=frame.mask,
                 repaired_steps=report.repaired_steps,
-                arms=tuple(ArmOutcome(name, pp.pick, pp.place, move.pick, move.place)
-                           for (name, pp), move in zip(acting.items(), moves, strict=True)),
+                arms=tuple(ArmOutcome(name, pp.pick, pp.place, move.pick, move.place,
+                                      tuple(int(v) for v in held))
+                           for (name, pp), move, held in zip(acting.items(), moves,
+                                                             report.grasped_vertices,
+                                                             strict=True)),
             ))
             history.append(Keyframe(acted_on.rgb, acted_on.depth, acted_on.mask,
                                     step.instruction))

@@ -61,6 +61,10 @@ class StepPicture:
     success: bool | None  # None: not scored (the reference diverged)
     note: str | None = None  # e.g. why the action was refused
     heatmaps: dict[str, np.ndarray] | None = None  # {"pick": HxW, "place": HxW}
+    # a bimanual step's second arm (docs/bimanual.md): drawn like `acted` / `reference`
+    acted_second: Arrow | None = None
+    reference_second: Arrow | None = None
+    mask_iou: float | None = None  # shown instead of the error where success is by IoU
 
 
 @dataclass(frozen=True)
@@ -141,16 +145,20 @@ def _status(step: StepPicture) -> str:
         return f"refused ({step.note})" if step.note else "refused"
     if step.error_m is None:
         return "not scored"
+    if step.mask_iou is not None:
+        return f"IoU {step.mask_iou:.2f}, error {1000 * step.error_m:.1f} mm"
     return f"error {1000 * step.error_m:.1f} mm"
 
 
 def step_panel(step: StepPicture) -> Image.Image:
     """The frame with the reference's arrow, then this episode's on top, and the caption."""
     panel, draw = _canvas(step.rgb)
-    if step.reference is not None:
-        _draw_arrow(draw, step.reference, REFERENCE_COLOUR)
-    if step.acted is not None:
-        _draw_arrow(draw, step.acted, ACTED_COLOUR)
+    for arrow in (step.reference, step.reference_second):
+        if arrow is not None:
+            _draw_arrow(draw, arrow, REFERENCE_COLOUR)
+    for arrow in (step.acted, step.acted_second):
+        if arrow is not None:
+            _draw_arrow(draw, arrow, ACTED_COLOUR)
     _caption(draw, step.rgb.shape[0], step.rgb.shape[1],
              f"{step.number}. {step.actor}: {_status(step)}", step.instruction, step.success)
     return panel

@@ -33,7 +33,7 @@ from harness.protocol.episodes import (
     make_policy,
     rollout,
 )
-from harness.protocol.metrics import SUCCESS_THRESHOLD_M
+from harness.protocol.metrics import IOU_SUCCESS_THRESHOLD, SUCCESS_THRESHOLD_M
 from harness.protocol.references import reference_from_rollout
 from harness.report.pictures import (
     Arrow,
@@ -130,6 +130,13 @@ def _arrow(step: StepOutcome | None) -> Arrow | None:
     return Arrow(tuple(step.pick_px), tuple(step.place_px))
 
 
+def _second_arrow(step: StepOutcome | None) -> Arrow | None:
+    """The second acting arm's pick -> place (a two-arm step of a bimanual task)."""
+    if step is None or len(step.arms) < 2:
+        return None
+    return Arrow(tuple(step.arms[1].pick_px), tuple(step.arms[1].place_px))
+
+
 def episode_picture(plan: EpisodePlan, result: RolloutResult, reference: RolloutResult,
                     record: dict, heatmaps: dict[int, Heatmaps | None],
                     threshold_m: float = SUCCESS_THRESHOLD_M) -> EpisodePicture:
@@ -148,7 +155,11 @@ def episode_picture(plan: EpisodePlan, result: RolloutResult, reference: Rollout
             rgb=outcome.frame.rgb, acted=_arrow(outcome), reference=_arrow(oracle.get(step.index)),
             error_m=None if score is None else score["error_m"],
             success=None if score is None else bool(score["success"]),
-            note=outcome.failure, heatmaps=heatmaps.get(step.index)))
+            note=outcome.failure, heatmaps=heatmaps.get(step.index),
+            acted_second=_second_arrow(outcome),
+            reference_second=_second_arrow(oracle.get(step.index)),
+            mask_iou=None if score is None or score.get("success_rule") != "iou"
+            else score["mask_iou"]))
     return EpisodePicture(steps=steps, final_rgb=None if result.final_frame is None
                           else result.final_frame.rgb,
                           final_caption=_final_caption(result, record, threshold_m))
@@ -163,6 +174,9 @@ def _final_caption(result: RolloutResult, record: dict, threshold_m: float) -> s
         return "not scored: the oracle reference diverged"
     scored = record["steps"]
     good = sum(bool(s["success"]) for s in scored)
+    if scored and all(s.get("success_rule") == "iou" for s in scored):
+        return (f"{good} of {len(scored)} steps succeeded "
+                f"(mask IoU >= {IOU_SUCCESS_THRESHOLD:.1f})")
     return f"{good} of {len(scored)} steps succeeded (error < {1000 * threshold_m:.1f} mm)"
 
 
