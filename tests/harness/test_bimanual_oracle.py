@@ -109,3 +109,27 @@ def test_demos_of_a_bimanual_task_have_both_arms(tmp_path, shared_cache):
                 assert np.allclose(pick_px, step.arm_pick_px[row], atol=0.5)
             two_arm += len(step.arms) == 2
     assert two_arm > 0
+
+
+def test_the_episode_pictures_script_draws_both_arms():
+    """docs/bimanual_episodes.py on one tiny towel episode: a panel per step and the end."""
+    import importlib.util
+    from pathlib import Path
+
+    from harness.protocol.episodes import RolloutSpec, rollout
+    from harness.sim.isolation import run_isolated
+
+    path = Path(__file__).resolve().parents[2] / "docs" / "bimanual_episodes.py"
+    spec = importlib.util.spec_from_file_location("bimanual_episodes", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    plan = get_task("bimanual_towel").plan("si", 0)
+    camera = Camera(width=96, height=96)
+    result = run_isolated(rollout, RolloutSpec.oracle(plan, "tiny", camera, None))
+    strip = module.episode_strip("bimanual_towel", result, [s.instruction for s in plan.steps])
+    panels = len(plan.steps) + 1
+    assert strip.width == panels * module.PANEL + 4 * (panels - 1)
+    pixels = np.asarray(strip)
+    first = pixels[:module.PANEL, :module.PANEL].reshape(-1, 3)
+    for colour in module.ARM_COLOURS.values():  # both arms act in the towel's first fold
+        assert (first == colour).all(axis=1).any(), colour
