@@ -149,3 +149,16 @@ def test_describe_names_the_held_out_pairs():
     assert info["suite"] == "bimanual" and info["held_out_pairs"] == ["right -> left"]
     assert info["unseen_subtasks"] == ["right -> left"]
     assert tasks.get_task("bimanual_tshirt").describe()["routes"] == 36
+
+
+def test_bimanual_planning_loads_nothing_heavy():
+    """As tests/tasks/test_task_imports.py, for the bimanual suite's plans."""
+    code = ("import json, sys, tasks\n"
+            "for n in tasks.list_tasks('bimanual'):\n"
+            "    for s in tasks.SPLITS:\n"
+            "        tasks.get_task(n).plan(s, 0)\n"
+            "print(json.dumps(sorted(sys.modules)))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=REPO).stdout
+    heavy = ("harness", "baselines", "numpy", "torch", "pybullet", "zarr", "PIL")
+    assert not [m for m in json.loads(out) if m.split(".")[0] in heavy]
