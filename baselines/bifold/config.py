@@ -22,6 +22,10 @@ from baselines.common.options import (
 
 SIGLIP_BASE = "google/siglip-base-patch16-224"
 TRAIN_MODES = ("lora", "full", "frozen")
+# "right": one pick and one place map, the right arm's (the unimanual tasks); "both": the
+# paper's bimanual heads, a pick and a place map per arm (docs/bifold.md, "Two arms")
+ARMS = ("right", "both")
+IDLE_MAPS = ("zeros", "ignored")  # baselines/common/arms.py
 
 # the choices of the options that select between this package's behaviour (first) and
 # the official code's (docs/bifold.md, "Against the official code")
@@ -96,11 +100,22 @@ class BiFoldConfig(TrainingOptions, FusionOptions, TextOptions):
     `affine` turns the image clockwise, its `_aug_pixel` the labels counter-clockwise).
     readout: argmax of the "logits" or of the "sigmoid" maps (which tie at 1.0 once
     saturated: the first pixel in row-major order wins).
+
+    Two arms (docs/bifold.md, "Two arms"; the trainer sets them for a dataset whose steps
+    move the left arm, `two_arm_config`):
+    arms: "right" (two maps, the right arm's pick and place) or "both" (four: left
+    pick, left place, right pick, right place; the official `is_bimanual` heads).
+    idle_maps: an idle arm's maps on a one-arm step: "zeros" (trained towards zero, the
+    official code's; an arm then acts when its pick confidence is at least
+    `arm_threshold`, and the more confident arm always does) or "ignored" (no loss;
+    the acting arms come from the instruction's "only using the ... arm" suffix);
+    baselines/common/arms.py. "zeros" needs heatmap_loss "bce" (a softmax map cannot
+    be zero everywhere).
     """
 
     later_options: ClassVar[tuple[str, ...]] = (
         *TrainingOptions.later_options, *CHOICES, "fusion_norm", "token_types",
-        "mask_text_padding", "heatmap_loss")
+        "mask_text_padding", "heatmap_loss", "arms", "idle_maps", "arm_threshold")
 
     vision_model: str = SIGLIP_BASE
     vision_config: dict[str, Any] = field(default_factory=dict)
@@ -130,6 +145,9 @@ class BiFoldConfig(TrainingOptions, FusionOptions, TextOptions):
     augment_draw: str = "symmetric"
     augment_labels: str = "with_image"
     readout: str = "logits"
+    arms: str = "right"
+    idle_maps: str = "zeros"
+    arm_threshold: float = 0.01  # the official BaseModel.threshold
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -138,6 +156,12 @@ class BiFoldConfig(TrainingOptions, FusionOptions, TextOptions):
         for name, valid in CHOICES.items():
             check_choice(name, getattr(self, name), valid)
         check_choice("heatmap_loss", self.heatmap_loss, HEATMAP_LOSSES)
+        check_choice("arms", self.arms, ARMS)
+        check_choice("idle_maps", self.idle_maps, IDLE_MAPS)
+        if self.arms == "both" and self.idle_maps == "zeros" and self.heatmap_loss != "bce":
+            raise ValueError("idle_maps 'zeros' trains an idle arm's maps towards zero, "
+                             "which needs heatmap_loss 'bce' (got "
+                             f"{self.heatmap_loss!r}); use idle_maps 'ignored'")
         if self.heatmap_loss == "cross_entropy" and (self.loss_maps, self.loss_input) != (
                 "mean", "logits"):
             raise ValueError("loss_maps and loss_input shape the BCE; heatmap_loss "
@@ -186,6 +210,17 @@ PRESETS: dict[str, BiFoldConfig] = {
         batch_size=2, precision="fp32", val_fraction=0.0, fusion_dropout=0.0,
         **OFFICIAL_CHOICES, fusion_norm=False, token_types=True, mask_text_padding=False),
 }
+
+
+def two_arm_config(config: BiFoldConfig) -> BiFoldConfig:
+    """`config` for a dataset whose steps move both arms (baselines/common/learned.py
+    asks for it): the four heads, idle arms treated as the official code does where the
+    loss allows ("zeros" with the BCE, "ignored" with the `small` recipe's
+    cross-entropy). A config already asking for both arms is kept as it is."""
+    if config.arms == "both":
+        return config
+    idle = "zeros" if config.heatmap_loss == "bce" else "ignored"
+    return replace(config, arms="both", idle_maps=idle)
 
 
 def offline_paper() -> BiFoldConfig:

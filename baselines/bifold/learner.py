@@ -1,6 +1,7 @@
 """BiFold's parts for the shared skeleton (baselines/common/learned.py): the network
 (model.py), its loss (loss.py), the shared samples as they are, and acting: one forward
-pass, then the shared read-out (baselines/common/readout.py)."""
+pass, then the shared read-out (baselines/common/readout.py); with arms "both" each arm's
+pick and place, and the arms that act chosen as baselines/common/arms.py says."""
 
 from __future__ import annotations
 
@@ -9,14 +10,16 @@ from collections.abc import Sequence
 
 import torch
 
-from baselines.bifold.config import BiFoldConfig
+from baselines.bifold.config import BiFoldConfig, two_arm_config
 from baselines.bifold.data import samples
 from baselines.bifold.inputs import observation_inputs
 from baselines.bifold.loss import loss_function
 from baselines.bifold.model import BiFoldModel
 from baselines.bifold.official import official_names
+from baselines.common.arms import acting_rows, picture_arm, two_arm_actions
+from baselines.common.heatmaps import argmax_pixels
 from baselines.common.learner import Learner
-from baselines.common.readout import heatmap_actions, sigmoid_maps
+from baselines.common.readout import heatmap_actions, masks_of, sigmoid_maps
 from harness.types import Observation
 
 
@@ -38,8 +41,30 @@ def act(model: BiFoldModel, config: BiFoldConfig, observations: Sequence[Observa
     # the official read-out takes the argmax of the sigmoid maps (bifold/models/utils.py
     # `sample_from_heatmap`), where saturated pixels tie at 1.0
     maps = torch.sigmoid(logits) if config.readout == "sigmoid" else logits
+    if config.arms == "both":
+        return two_arm_act(logits, maps, config, observations)
     return heatmap_actions(maps, observations), lambda: sigmoid_maps(logits[-1])
 
 
+def two_arm_act(logits: torch.Tensor, maps: torch.Tensor, config: BiFoldConfig,
+                observations: Sequence[Observation]):
+    """Actions from (B, 4, H, W) maps: each arm's pick (snapped to the mask) and place,
+    the acting arms by `idle_maps` (the official confidence: the sigmoid of the pick map
+    at the chosen pick pixel); the picture hook shows an acting arm's two maps."""
+    masks = masks_of(observations)
+    b = len(observations)
+    picks = torch.stack([argmax_pixels(maps[:, 2 * arm], masks) for arm in (0, 1)], 1)
+    places = torch.stack([argmax_pixels(maps[:, 2 * arm + 1]) for arm in (0, 1)], 1)
+    cols, rows = picks[..., 0].long(), picks[..., 1].long()  # pixel centres -> indices
+    probs = torch.sigmoid(logits)
+    confidence = torch.stack([probs[torch.arange(b), 2 * arm, rows[:, arm], cols[:, arm]]
+                              for arm in (0, 1)], 1)
+    acting = acting_rows(config.idle_maps, confidence, config.arm_threshold,
+                         [o.instruction for o in observations])
+    shown = picture_arm(acting[-1])
+    return (two_arm_actions(picks, places, acting),
+            lambda: sigmoid_maps(logits[-1, 2 * shown:2 * shown + 2]))
+
+
 LEARNER = Learner(name="bifold", model=build_model, loss=loss_function, act=act,
-                  samples=samples, official=official_names)
+                  samples=samples, official=official_names, two_arms=two_arm_config)

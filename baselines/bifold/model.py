@@ -41,7 +41,8 @@ def _project(dim: int, width: int) -> nn.Module:
 
 class BiFoldModel(nn.Module):
     """forward(rgb, instructions, context_rgb, context_valid) -> (B, 2, H, W) logits
-    (pick, place) at the input's resolution."""
+    (pick, place) at the input's resolution; with arms "both" (B, 4, H, W): left pick,
+    left place, right pick, right place."""
 
     def __init__(self, config: BiFoldConfig, context_frames: int) -> None:
         super().__init__()
@@ -84,6 +85,13 @@ class BiFoldModel(nn.Module):
         self.norm = nn.LayerNorm(width) if config.fusion_norm else nn.Identity()
         self.pick = HeatmapDecoder(width, self.patch_size, config.decoder_activation)
         self.place = HeatmapDecoder(width, self.patch_size, config.decoder_activation)
+        # arms "both": the left arm's decoders beside the right arm's, which keep their
+        # names, so a one-arm model's weights and draws are unchanged
+        self.two_arms = config.arms == "both"
+        if self.two_arms:
+            self.left_pick = HeatmapDecoder(width, self.patch_size, config.decoder_activation)
+            self.left_place = HeatmapDecoder(width, self.patch_size,
+                                             config.decoder_activation)
         # Encode only the filled context slots: the padded ones are masked out of the
         # fusion anyway, so skipping them changes nothing but the cost (the tests switch
         # it off to check that the mask alone hides them).
@@ -178,7 +186,10 @@ class BiFoldModel(nn.Module):
             tokens = tokens + self.token_types(kinds)
         fused = self._fuse(tokens, torch.cat(keys, 1), padded, text_length)
         tokens = self.norm(fused[:, -self.patches:])
-        return torch.stack([self.pick(tokens, size), self.place(tokens, size)], 1)
+        maps = [self.pick(tokens, size), self.place(tokens, size)]
+        if self.two_arms:  # left pick, left place, right pick, right place
+            maps = [self.left_pick(tokens, size), self.left_place(tokens, size), *maps]
+        return torch.stack(maps, 1)
 
     def _fuse(self, tokens: torch.Tensor, pads: torch.Tensor, padded: torch.Tensor,
               text_length: int) -> torch.Tensor:

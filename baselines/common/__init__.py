@@ -21,6 +21,8 @@ Submodules are imported explicitly (`from baselines.common.heatmaps import ...`)
     policy       LearnedPolicy: a trained network's policy, one forward pass per
                  observation, its save and describe
     readout      the shared read-outs from network outputs to actions and picture maps
+    arms         two arms: which arms act when a two-arm model reads out (an idle arm's
+                 maps trained towards zero, or the instruction's one-arm suffix)
     options      TrainingOptions, TextOptions, FusionOptions: the config fields every
                  method's config inherits (plain data, no torch); TrainingOptions is
                  the trainer's config, each method declaring its own later options

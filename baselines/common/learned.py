@@ -134,13 +134,27 @@ class LearnedMethod(Method):
                            context_frames=self.context_frames,
                            with_subgoals=self.subgoal_frames, with_rgb=parts.reads_rgb)
 
+    def for_data(self, config: Any, dataset: Any) -> Any:
+        """`config` for training on `dataset`: as it is unless some step of the dataset
+        moves the left arm (a bimanual task's, docs/bimanual.md), which trains the
+        method's two-arm heads (`Learner.two_arms`); a method without them refuses it in
+        one line. A one-arm dataset gives exactly the config as it is."""
+        datasets = dataset if isinstance(dataset, (list, tuple)) else [dataset]
+        if not any("left" in d.training_arms() for d in datasets):
+            return config
+        two_arms = self.parts().two_arms
+        if two_arms is None:
+            raise ValueError(f"method {self.name!r} acts with the right arm only; this "
+                             "dataset's steps move the left arm too (a bimanual task)")
+        return two_arms(config)
+
     def train(self, dataset: Any, config: dict[str, Any], out_dir: Path, seed: int,
               device: str = "cpu") -> Policy:
         """Train with the shared trainer; a killed training resumes from its last epoch."""
         from baselines.common.policy import clear_text_caches
         from baselines.common.trainer import TrainingRun, train_method
 
-        typed = self.typed(config)
+        typed = self.for_data(self.typed(config), dataset)
         frames = self.context_frames
         model = self.new_model(typed, frames, seed)
         digest, epochs = train_method(model, self.parts().loss(typed),

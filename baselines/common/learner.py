@@ -46,6 +46,9 @@ class Learner(Generic[C]):
     official(config, model): how a state_dict saved by the method's official code names
     this model's weights (baselines/common/official_weights.py); None where the method
     has no official code to bring weights from.
+    two_arms(config): the config to train with on a dataset whose steps move the left
+    arm too (the bimanual tasks, docs/bimanual.md): the method's two-arm heads; None
+    where the method acts with one arm only, and such a dataset is refused.
     """
 
     name: str
@@ -55,3 +58,4 @@ class Learner(Generic[C]):
     samples: Callable[[DemoTorchDataset, C], Dataset] | None = None
     reads_rgb: bool = True
     official: Callable[[C, nn.Module], OfficialNames] | None = None
+    two_arms: Callable[[C], C] | None = None

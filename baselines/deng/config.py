@@ -30,9 +30,10 @@ TEXT_TRAIN = ("frozen", "full")
 # random initialisation: the `offline_paper` build, where no weights file can be read,
 # and the shape a converted official checkpoint fills (baselines/deng/official.py)
 GRAPH_ENCODERS = ("end_to_end", "pretrained", "frozen")
-# one pick-and-place head, the right arm's: every task here is unimanual, and acting with
-# two arms is not implemented, so a config asking for them is refused when it is made
-ARMS = (1,)
+# pick-and-place heads: 1, the right arm's (the unimanual tasks), or 2, the left's and the
+# right's, the paper's adaptation of Deng et al. to two grippers (docs/deng.md, "Two arms")
+ARMS = (1, 2)
+IDLE_MAPS = ("zeros", "ignored")  # baselines/common/arms.py
 # "bce" is Deng et al.'s pick loss (their train.py: BCEWithLogits against a one-hot over the
 # sampled points), on the scale of the place heatmap's BCE; "cross_entropy" is a softmax
 # over the points, about 100 times larger than the place BCE, so it leaves the shared
@@ -98,8 +99,15 @@ class DengConfig(TrainingOptions, FusionOptions, TextOptions):
     VCD's edge GNN) and freezes them, as the official code does (`paper`); the path is
     needed when the model is built to train, not when a checkpoint or official weights
     fill it; "frozen" freezes it at its random initialisation (`offline_paper`).
-    arms: pick and place heads, one per arm; only 1 (the right arm: the unimanual tasks),
-    kept as a field so that checkpoints and run configs keep their keys.
+    arms: pick and place heads, one per arm: 1 (the right arm: the unimanual tasks) or 2
+    (left, right: the bimanual tasks; the trainer sets it for a dataset whose steps move
+    the left arm, `two_arm_config`).
+    idle_maps, arm_threshold: an idle arm's heads on a one-arm step, "zeros" (its pick
+    point labels and place map are all zeros, as BiFold's official code builds the
+    bimanual Deng baseline's; an arm acts when its chosen point's sigmoid is at least
+    arm_threshold, the more confident arm always) or "ignored" (no loss; the acting arms
+    come from the instruction's "only using the ... arm" suffix); baselines/common/
+    arms.py. "zeros" needs both losses "bce".
     pick_loss: "bce" (Deng's: a sigmoid per valid point against the one-hot of the labelled
     point, averaged over the valid points) or "cross_entropy" (a softmax over the points).
     place_loss: "bce" (Deng's: a per-pixel BCE against the Gaussian target, averaged over the
@@ -124,7 +132,7 @@ class DengConfig(TrainingOptions, FusionOptions, TextOptions):
         *TrainingOptions.later_options, "place_conditioning", "place_loss", "depth_input",
         "fps_start", "fewer_points", "voxel_origin", "graph_augment", "pick_label_depth",
         "text_padding", "text_dtype", "text_projection", "fusion_block", "final_norm",
-        "place_relu", "token_init", "pick_snap")
+        "place_relu", "token_init", "pick_snap", "idle_maps", "arm_threshold")
 
     text_model: str = CLIP_TEXT
     text_train: str = "frozen"  # the paper froze CLIP
@@ -164,14 +172,21 @@ class DengConfig(TrainingOptions, FusionOptions, TextOptions):
     place_relu: bool = True
     token_init: str = "trunc_normal"
     pick_snap: str = "mask"
+    idle_maps: str = "zeros"
+    arm_threshold: float = 0.01  # BiFold's official BaseModel.threshold
 
     def __post_init__(self) -> None:
         super().__post_init__()
         check_choice("text_train", self.text_train, TEXT_TRAIN)
         check_choice("graph_encoder", self.graph_encoder, GRAPH_ENCODERS)
-        if self.arms not in ARMS:
-            raise ValueError(f"arms must be 1 (the right arm): acting with two arms is not "
-                             f"implemented (got {self.arms})")
+        check_choice("arms", self.arms, ARMS)
+        check_choice("idle_maps", self.idle_maps, IDLE_MAPS)
+        if self.arms == 2 and self.idle_maps == "zeros" and (
+                self.pick_loss, self.place_loss) != ("bce", "bce"):
+            raise ValueError("idle_maps 'zeros' trains an idle arm's heads towards zero, "
+                             "which needs pick_loss and place_loss 'bce' (got "
+                             f"{self.pick_loss!r}, {self.place_loss!r}); use idle_maps "
+                             "'ignored'")
         check_choice("pick_loss", self.pick_loss, PICK_LOSSES)
         check_choice("place_loss", self.place_loss, PLACE_LOSSES)
         check_choice("place_conditioning", self.place_conditioning, PLACE_CONDITIONINGS)
@@ -237,6 +252,17 @@ PRESETS: dict[str, DengConfig] = {
 CLIP_TEXT_CONFIG = {"vocab_size": 49408, "hidden_size": 512, "intermediate_size": 2048,
                     "num_hidden_layers": 12, "num_attention_heads": 8,
                     "max_position_embeddings": 77, "hidden_act": "quick_gelu"}
+
+
+def two_arm_config(config: DengConfig) -> DengConfig:
+    """`config` for a dataset whose steps move both arms (baselines/common/learned.py
+    asks for it): a pick and place head per arm, idle arms as BiFold's official code
+    treats them where the losses allow ("zeros" with Deng's BCEs, "ignored" with the
+    `small` recipe's cross-entropies). A two-arm config is kept as it is."""
+    if config.arms == 2:
+        return config
+    bce = (config.pick_loss, config.place_loss) == ("bce", "bce")
+    return replace(config, arms=2, idle_maps="zeros" if bce else "ignored")
 
 
 def offline_paper() -> DengConfig:

@@ -2,7 +2,8 @@
 (model.py), its loss (loss.py), its samples (data.py), and acting: one forward pass, then
 the pick is the most likely sampled point, mapped back to a pixel through the
 observation's camera (and onto the cloth mask, unless pick_snap is "none", as the
-official agent leaves it), the place the argmax of the place heatmap, unconstrained;
+official agent leaves it), the place the argmax of the place heatmap, unconstrained (per
+arm with two arms, the acting arms chosen as baselines/common/arms.py says);
 `official_names` (official.py) renames weights the official code saved."""
 
 from __future__ import annotations
@@ -12,10 +13,11 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
+from baselines.common.arms import LEFT, RIGHT, acting_rows, picture_arm, two_arm_actions
 from baselines.common.heatmaps import argmax_pixels, pixel_softmax
 from baselines.common.learner import Learner
 from baselines.common.readout import Maps
-from baselines.deng.config import DengConfig
+from baselines.deng.config import DengConfig, two_arm_config
 from baselines.deng.data import DengSamples, graph_inputs
 from baselines.deng.loss import loss_function
 from baselines.deng.model import DengModel
@@ -51,6 +53,9 @@ def act(model: DengModel, config: DengConfig, observations: Sequence[Observation
     device = next(model.parameters()).device
     pick, place = model(depth.to(device), points.to(device), valid.to(device),
                         [o.instruction for o in observations])
+    if config.arms == 2:
+        return two_arm_act(config, observations, graphs, pick.float().cpu(),
+                           place.float().cpu())
     pick, place = pick[:, 0].float().cpu(), place[:, 0].float().cpu()
     targets = argmax_pixels(place)
     actions = []
@@ -66,5 +71,35 @@ def act(model: DengModel, config: DengConfig, observations: Sequence[Observation
                                          graphs[last][2], pick[last], place[last])
 
 
+def pick_pixel(config: DengConfig, observation: Observation, points: np.ndarray,
+               node: int) -> tuple[float, float]:
+    """The pixel of sampled point `node`, snapped onto the cloth mask unless pick_snap is
+    "none"."""
+    uv = points_to_pixels(points[node], observation.camera)
+    if config.pick_snap == "mask":
+        uv = snap_to_mask(uv, observation.mask)
+    return float(uv[0]), float(uv[1])
+
+
+def two_arm_act(config: DengConfig, observations: Sequence[Observation], graphs: list,
+                pick: torch.Tensor, place: torch.Tensor):
+    """Actions from (B, 2, N) pick logits and (B, 2, H, W) place logits, per arm (left,
+    right): the most likely point and the place argmax; the acting arms by `idle_maps`
+    (the official confidence: the chosen point's sigmoid, baselines/common/arms.py)."""
+    nodes = pick.argmax(-1)  # (B, 2)
+    confidence = torch.sigmoid(pick.gather(-1, nodes[..., None])[..., 0])
+    acting = acting_rows(config.idle_maps, confidence, config.arm_threshold,
+                         [o.instruction for o in observations])
+    picks = np.array([[pick_pixel(config, o, graphs[i][1], int(nodes[i, arm]))
+                       for arm in (LEFT, RIGHT)] for i, o in enumerate(observations)])
+    places = torch.stack([argmax_pixels(place[:, arm]) for arm in (LEFT, RIGHT)], 1)
+    last = len(observations) - 1
+    shown = picture_arm(acting[last])
+    return two_arm_actions(picks, places, acting), lambda: picture_maps(
+        config, observations[last], graphs[last][1], graphs[last][2], pick[last, shown],
+        place[last, shown])
+
+
 LEARNER = Learner(name="deng", model=build_model, loss=loss_function, act=act,
-                  samples=DengSamples, reads_rgb=False, official=official_names)
+                  samples=DengSamples, reads_rgb=False, official=official_names,
+                  two_arms=two_arm_config)

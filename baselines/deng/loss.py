@@ -2,7 +2,9 @@
 point nearest the demonstrated pick; Deng's BCE against its one-hot by default, or a
 cross-entropy) plus the place heatmap's loss against the shared Gaussian target (sigma
 5 px; Deng's per-pixel BCE by default, or a cross-entropy over the pixels), for the
-acting (right) arm."""
+acting (right) arm. With two arms (`arms` 2) each arm's heads against its own labels, an
+idle arm's labels all zeros under `idle_maps` "zeros" (BiFold's official code), or an
+idle arm's heads out of the loss under "ignored" (baselines/common/arms.py)."""
 
 from __future__ import annotations
 
@@ -12,6 +14,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from baselines.common.arms import LEFT
 from baselines.common.heatmaps import gaussian_targets, heatmap_cross_entropy
 from baselines.common.readout import RIGHT
 from baselines.common.trainer import LossFn
@@ -21,7 +24,7 @@ from baselines.deng.config import DengConfig
 def forward_batch(model: nn.Module, batch: dict[str, Any]) -> tuple[torch.Tensor, torch.Tensor]:
     """The model on a training batch; a pick-conditioned place sees the labelled pick
     (teacher forcing), so that it learns where to place from the right corner."""
-    labels = batch["pick_node"][:, [RIGHT]]
+    labels = batch["pick_node"] if model.config.arms == 2 else batch["pick_node"][:, [RIGHT]]
     return model(batch["depth_input"], batch["points"], batch["points_valid"],
                  batch["instruction"], pick_nodes=labels)
 
@@ -71,6 +74,8 @@ def loss_function(config: DengConfig) -> LossFn:
     samples (the one head is the right arm's, DengConfig.arms)."""
 
     def loss_fn(model: nn.Module, batch: dict[str, Any]) -> torch.Tensor:
+        if config.arms == 2:
+            return two_arm_loss(model, batch, config)
         pick, place = forward_batch(model, batch)
         h, w = place.shape[-2:]
         valid = batch["points_valid"].to(pick.device, torch.bool)
@@ -85,3 +90,37 @@ def loss_function(config: DengConfig) -> LossFn:
         return place.new_zeros(()) + (config.pick_weight * picked + placed).mean()
 
     return loss_fn
+
+
+def two_arm_loss(model: nn.Module, batch: dict[str, Any], config: DengConfig) -> torch.Tensor:
+    """Each arm's pick_weight * pick loss + place loss. "zeros": an idle arm's point label
+    and place target are all zeros, and the arms' losses add up (the official
+    `_bimanual_loss` sums all four), averaged over the samples. "ignored": only the acting
+    arms' losses, averaged over the acting (sample, arm) pairs."""
+    pick, place = forward_batch(model, batch)
+    h, w = place.shape[-2:]
+    valid = batch["points_valid"].to(pick.device, torch.bool)
+    active = batch["arm_active"].to(pick.device, torch.bool)
+    points = batch["points"].to(pick.device)
+    per_arm = []
+    for arm in (LEFT, RIGHT):
+        labels = batch["pick_node"][:, arm].to(pick.device)
+        target = gaussian_targets(batch["place_px"][:, arm].cpu(), h, w, config.sigma_px)
+        target = target.to(place.device, place.dtype)
+        official = None
+        if config.fewer_points == "repeat":
+            official = duplicates(points, labels, valid)
+        if config.idle_maps == "zeros":
+            on = active[:, arm]
+            if official is None:
+                official = F.one_hot(labels, pick.shape[-1]).to(points.dtype)
+            official = official * on[:, None].to(official.dtype)
+            target = target * on[:, None, None].to(target.dtype)
+        picked = pick_loss(pick[:, arm], labels, valid, config.pick_loss, official)
+        placed = place_loss(place[:, arm], target, config.place_loss)
+        per_arm.append(config.pick_weight * picked + placed)
+    losses = torch.stack(per_arm, 1)  # (B, 2)
+    if config.idle_maps == "zeros":
+        return place.new_zeros(()) + losses.sum(1).mean()
+    weights = active.to(losses.dtype)
+    return place.new_zeros(()) + (losses * weights).sum() / weights.sum().clamp(min=1)

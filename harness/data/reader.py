@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from harness.data import zarr_store
-from harness.data.episode import FINAL_ARRAYS, STEP_ARRAYS, DemoEpisode, DemoStep
+from harness.data.episode import ARMS, FINAL_ARRAYS, STEP_ARRAYS, DemoEpisode, DemoStep
 from harness.data.errors import DatasetError
 from harness.data.manifest import manifest_problem
 from harness.data.schema import (
@@ -196,6 +196,26 @@ class DemoDataset:
             raise
         except zarr_store.STORE_ERRORS as e:
             raise DatasetError(f"{where}: {_one_line(e)}") from e
+
+    def training_arms(self) -> tuple[str, ...]:
+        """The arms ("left", "right", in that order) that some demonstration step moves,
+        read from each taught episode's `arm_active` alone (no frame is decoded): a
+        learned method trains two arms on a dataset where the left one acts
+        (baselines/common/learned.py)."""
+        used = np.zeros(len(ARMS), bool)
+        for index, steps in enumerate(self._training_steps):
+            if not steps:
+                continue
+            where = f"{self.path} is corrupt: episode {index}"
+            try:
+                active = np.asarray(
+                    self._root[f"{EPISODES_GROUP}/{episode_key(index)}"]["arm_active"][...])
+            except zarr_store.STORE_ERRORS as e:
+                raise DatasetError(f"{where}: {_one_line(e)}") from e
+            if active.shape != (self._episode_steps[index], len(ARMS)):
+                raise DatasetError(f"{where}: arm_active has shape {active.shape}")
+            used |= active[steps].any(0)
+        return tuple(arm for arm, on in zip(ARMS, used, strict=True) if on)
 
     def episodes(self) -> Iterator[DemoEpisode]:
         for i in range(len(self)):

@@ -14,7 +14,7 @@ pytest.importorskip("safetensors")
 def test_no_module_imports_the_protocol(import_rules):
     import_rules.check_package("baselines.common", {"heatmaps", "augment", "checkpoint", "trainer",
                                                     "decoder", "data", "learned", "learner",
-                                                    "policy", "readout", "release"})
+                                                    "policy", "readout", "release", "arms"})
 
 
 def test_the_package_itself_imports_no_torch(import_rules):
