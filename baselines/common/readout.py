@@ -4,9 +4,9 @@ The pick is the argmax of its map snapped to the cloth mask and the place the
 unconstrained argmax (baselines/common/heatmaps.py `argmax_pixels`); a one-arm method acts
 with the right arm, whose row in the dataset's per-arm labels is `RIGHT` (baselines/common/
 data.py: arms are ("left", "right")); a two-arm one reads each arm's maps the same way and
-chooses the acting arms as baselines/common/arms.py says. BiFold and Foldsformer read (pick, place) logit maps
-with `heatmap_actions`; Deng et al. and CLIPort read their own outputs with the same
-argmax.
+chooses the acting arms as baselines/common/arms.py says. BiFold and Foldsformer read
+(pick, place) logit maps with `heatmap_actions`; Deng et al. and CLIPort read their own
+outputs with the same argmax.
 """
 
 from __future__ import annotations
