@@ -51,7 +51,11 @@ def test_a_tiny_run_on_a_bimanual_task_trains_and_acts_with_two_arms(
                                     if line.startswith("dataset: "))))
     assert dataset.training_arms() == ("left", "right")
     samples = DemoTorchDataset(dataset, context_frames=get_method(method).context_frames)
+    active = [samples.arrays(index)["arm_active"] for index in range(len(samples))]
+    assert any(a[0] for a in active)  # the left arm's labels reach the samples
     for index in range(len(samples)):
+        arrays = samples.arrays(index)
+        assert (arrays["pick_px"][~arrays["arm_active"]] == 0).all()
         obs = samples.observation(index)
         action = policy.act(obs)
         assert action.arms()  # at least one arm acts

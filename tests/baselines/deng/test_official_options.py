@@ -35,7 +35,7 @@ def test_paper_sets_every_official_value():
     # the defaults are the behaviour before the options: small and tiny keep it
     default = DengConfig()
     for name in ("small", "tiny"):
-        for option in DengConfig.later_options[-14:]:
+        for option in DengConfig.later_options[-16:]:  # the two-arm options too
             assert getattr(PRESETS[name], option) == getattr(default, option), (name, option)
 
 
