@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -163,3 +165,32 @@ def test_a_real_dataset_gives_the_builders_observations(shared_cache):
     assert last["context_instructions"] == [k.instruction for k in obs.context]
     assert np.array_equal(last["depth"].numpy(), obs.depth)
     assert np.array_equal(last["subgoals"].numpy(), np.stack(obs.subgoals))
+
+
+def _with_left_step(path, taught: bool) -> DemoDataset:
+    """Two episodes of two steps: right arm, then left arm (taught or oracle-performed)."""
+    rng = np.random.default_rng(0)
+    with DatasetWriter(path, {"task": "left"}, {}) as writer:
+        for e in range(2):
+            episode = _episode(rng, "left", e, [True, True])
+            rgb, depth, mask = _frame(rng, marked=True)
+            left = DemoStep.one_arm(
+                "left", MARK, (8.5, 8.5), np.zeros(3), np.ones(3), instruction="left",
+                subtask="l", index=1, training=taught, rgb=rgb, depth=depth, mask=mask,
+                positions_before=np.zeros((4, 3)), positions_after=np.ones((4, 3)))
+            writer.add_episode(replace(episode, steps=(episode.steps[0], left)))
+    return DemoDataset(path)
+
+
+def test_training_arms_reads_the_demonstration_steps_arms(two_tasks, tmp_path):
+    """What the trainer switches on (baselines/common/learned.py `for_data`): the arms the
+    *training* steps move. A left-arm step the oracle performed (not taught) does not
+    count; a taught one does, and its samples carry its row."""
+    assert [d.training_arms() for d in two_tasks] == [("right",), ("right",)]
+    assert _with_left_step(tmp_path / "oracle", taught=False).training_arms() == ("right",)
+    data = _with_left_step(tmp_path / "taught", taught=True)
+    assert data.training_arms() == ("left", "right")
+    samples = DemoTorchDataset(data, context_frames=0, val_fraction=0.0)
+    rows = [samples.arrays(i) for i in range(len(samples))]
+    assert [r["arm_active"].tolist() for r in rows] == [[False, True], [True, False]] * 2
+    assert rows[1]["pick_px"][0].tolist() == list(MARK) and rows[1]["pick_px"][1].sum() == 0
