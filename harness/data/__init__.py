@@ -25,7 +25,8 @@ Layout of one dataset (one directory, zarr format v3 with zarr 3, v2 with zarr 2
 Public API:
     DemoStep, DemoEpisode                 the records (checked on construction)
     DatasetWriter                         atomic writer (context manager, add_episode)
-    DemoDataset                           reader: len, episode(i), steps(), training_steps
+    DemoDataset                           reader: len, episode(i), steps(), training_steps,
+                                          training_arms (the arms the taught steps move)
     DatasetError                          every problem with a dataset on disk, one line
     dataset_path_for, find_or_none        the parameter-keyed cache
     software_versions                     a `versions` dict for DatasetWriter
