@@ -29,19 +29,20 @@ class Fixed(torch.nn.Module):
         return self.logits
 
 
-def one_arm_batch(bf):
+def one_arm_batch(bf, frames: int = 3):
     """Two samples: both arms act in the first, only the right one in the second."""
-    batch = bf.training_batch(2, 3, seed=3)
+    batch = bf.training_batch(2, frames, seed=3)
     batch["arm_active"] = torch.tensor([[True, True], [False, True]])
     batch["pick_px"][1, 0] = 0.0  # an idle arm's row is zeros, as the dataset gives it
     batch["place_px"][1, 0] = 0.0
     return batch
 
 
-def test_a_two_arm_model_gives_four_maps_and_trains(bf, one_step):
+@pytest.mark.parametrize("frames", [3, 0], ids=["bifold", "bifold_no_context"])
+def test_a_two_arm_model_gives_four_maps_and_trains(bf, one_step, frames):
     config = bf.tiny(arms="both", text_train="frozen", lr=1e-3)
-    model = BiFoldMethod().new_model(config, 3, 0).train()
-    batch = one_arm_batch(bf)
+    model = BiFoldMethod().new_model(config, frames, 0).train()
+    batch = one_arm_batch(bf, frames)
     with torch.no_grad():
         logits = model(batch["rgb"], batch["instruction"], batch["context_rgb"],
                        batch["context_valid"])
