@@ -5,7 +5,7 @@
   that entry out of the tasks;
 * CITATION.cff is valid YAML with the fields CFF requires;
 * the README cites the five works, and docs/licences.md lists the dependencies' licences as
-  `pip show` reports them;
+  pip reports them (`pip inspect`: the metadata `pip show` prints);
 * a real sdist and wheel, built from a copy of the tree, contain LICENSE (and the sdist
   CITATION.cff).
 """
@@ -115,32 +115,36 @@ def _licence_table() -> dict[str, str]:
     return rows
 
 
-def _pip_show(names: list[str]) -> dict[str, str]:
+def _pip_reported(names: list[str]) -> dict[str, str]:
+    """{name: licence} as pip reports it, from one `pip inspect`: the metadata that `pip show`
+    prints (the first line of its License field). `pip show` also works out each package's
+    reverse dependencies by parsing every installed distribution's requirements, a minute
+    for these twenty on 2 busy cores, where `pip inspect` takes seconds."""
     out = subprocess.run(
-        [sys.executable, "-m", "pip", "show", *names],
-        capture_output=True, text=True, check=False, timeout=600,
+        [sys.executable, "-m", "pip", "inspect", "--local"],
+        capture_output=True, text=True, check=True, timeout=600,
     ).stdout
+    wanted = {name.lower() for name in names}
     reported = {}
-    for block in out.split("\n---\n"):
-        fields = dict(
-            line.split(": ", 1) if ": " in line else (line.rstrip(":"), "")
-            for line in block.splitlines() if line and not line.startswith(" ")
-        )
-        if "Name" in fields:
-            name = metadata.metadata(fields["Name"])["Name"]
-            licence = fields.get("License-Expression") or fields.get("License", "")
-            meta = metadata.metadata(name)
-            classifiers = [c.split(" :: ")[-1] for c in meta.get_all("Classifier") or []
-                           if c.startswith("License ::")]
-            # Older pips print an empty License: for PEP 639 packages; read the expression,
-            # and where a package declares neither, its licence classifier.
-            reported[name.lower()] = (licence or meta.get("License-Expression", "")
-                                      or "; ".join(classifiers))
+    for dist in json.loads(out)["installed"]:
+        fields = dist["metadata"]
+        if fields["name"].lower() not in wanted:
+            continue
+        name = metadata.metadata(fields["name"])["Name"]
+        text = fields.get("license_expression") or fields.get("license") or ""
+        licence = next(iter(text.strip().splitlines()), "").strip()
+        meta = metadata.metadata(name)
+        classifiers = [c.split(" :: ")[-1] for c in meta.get_all("Classifier") or []
+                       if c.startswith("License ::")]
+        # Older pips leave License-Expression out of what they report; read it here, and
+        # where a package declares neither, its licence classifier.
+        reported[name.lower()] = (licence or meta.get("License-Expression", "")
+                                  or "; ".join(classifiers))
     return reported
 
 
 @pytest.mark.slow
-def test_dependency_licences_match_pip_show() -> None:
+def test_dependency_licences_match_what_pip_reports() -> None:
     table = _licence_table()
     runtime = {re.split(r"[<>=!~ \[]", d)[0].lower() for d in metadata.requires("fold-harness")
                if "extra ==" not in d}
@@ -153,13 +157,13 @@ def test_dependency_licences_match_pip_show() -> None:
             continue
         installed.append(name)
     assert runtime <= set(installed)
-    reported = _pip_show(installed)
+    reported = _pip_reported(installed)
     mismatches = {
         name: (table[name], reported.get(name.lower()))
         for name in installed
         if table[name].casefold() != (reported.get(name.lower()) or "").casefold()
     }
-    assert not mismatches, f"docs/licences.md (table, pip show): {mismatches}"
+    assert not mismatches, f"docs/licences.md (table, pip): {mismatches}"
 
 
 def test_sdist_and_wheel_ship_the_licence(tmp_path: Path) -> None:
