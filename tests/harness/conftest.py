@@ -1,9 +1,5 @@
-"""Shared fixtures: one cache of initial states and oracle references for all workers.
-
-Every file in the cache is written atomically (temp file + rename), so pytest-xdist
-workers can share it safely, and the random-policy tests reuse the references the oracle
-tests computed.
-"""
+"""The harness tests' fixtures (the shared cache, `shared_cache`, is tests/conftest.py's:
+the random-policy tests reuse the references the oracle tests computed)."""
 
 from __future__ import annotations
 
@@ -19,18 +15,8 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="session")
-def shared_cache(tmp_path_factory) -> Path:
-    root = tmp_path_factory.getbasetemp()
-    # under xdist each worker has its own basetemp; their parent is common to the run
-    base = root.parent if root.name.startswith("popen-gw") else root
-    path = base / "shared-fold-harness-cache"
-    path.mkdir(exist_ok=True)
-    return path
-
-
-@pytest.fixture(scope="session")
-def plugin_env(tmp_path_factory) -> dict[str, str]:
-    """An environment in which tests/plugin_package's methods are installed plugins."""
+def plugin_site(tmp_path_factory) -> Path:
+    """A directory in which tests/plugin_package is installed (pip install --target)."""
     base = tmp_path_factory.mktemp("plugin")
     # a private copy: pip builds in the source tree, and xdist workers install at once
     source = shutil.copytree(REPO / "tests" / "plugin_package", base / "source")
@@ -38,6 +24,22 @@ def plugin_env(tmp_path_factory) -> dict[str, str]:
     subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps",
                     "--no-build-isolation", "--target", str(target), str(source)],
                    check=True, capture_output=True)
-    return {**os.environ, "PYTHONPATH": os.pathsep.join([str(target), os.environ.get(
+    return target
+
+
+@pytest.fixture(scope="session")
+def plugin_env(plugin_site) -> dict[str, str]:
+    """An environment in which tests/plugin_package's methods are installed plugins."""
+    return {**os.environ, "PYTHONPATH": os.pathsep.join([str(plugin_site), os.environ.get(
         "PYTHONPATH", "")])}
 
+
+@pytest.fixture
+def plugins(plugin_site, plugin_env, monkeypatch) -> None:
+    """tests/plugin_package's methods are installed plugins of this process, for one test:
+    their directory is on sys.path, where `importlib.metadata` finds the entry points
+    (harness/methods/registry.py reads them at each call), and on PYTHONPATH for any
+    interpreter the run starts. The harness's episode servers are forked from its
+    forkserver, which gives each child the parent's sys.path."""
+    monkeypatch.setenv("PYTHONPATH", plugin_env["PYTHONPATH"])
+    monkeypatch.syspath_prepend(str(plugin_site))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import os
 import signal
@@ -9,6 +11,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
@@ -17,9 +20,13 @@ from harness.cli import main
 REPO = Path(__file__).resolve().parents[2]
 
 
-def _harness(*args: str, env: dict | None = None, **kw) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "harness.cli", *args], capture_output=True,
-                          text=True, env=env, **kw)
+def _harness(*args: str) -> SimpleNamespace:
+    """`harness args` in this process: its exit status and what it printed (a test that
+    needs the plugins takes the `plugins` fixture, which installs them here)."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(list(args))
+    return SimpleNamespace(returncode=code, stdout=out.getvalue(), stderr=err.getvalue())
 
 
 def test_list_names_tasks_splits_methods(capsys):
@@ -83,13 +90,12 @@ def test_killed_run_resumes_without_redoing_episodes(tmp_path, shared_cache):
 
 
 @pytest.mark.slow
-def test_plugin_package_is_listed_and_evaluated(tmp_path, shared_cache, plugin_env):
-    env = plugin_env
-    listed = _harness("list", env=env)
+def test_plugin_package_is_listed_and_evaluated(tmp_path, shared_cache, plugins):
+    listed = _harness("list")
     assert listed.returncode == 0 and "centre" in listed.stdout, listed.stderr
     run = _harness("eval", "--method", "centre", "--task", "corner", "--split", "ut",
                    "--episodes", "1", "--preset", "tiny", "--out", str(tmp_path / "plugin"),
-                   "--cache", str(shared_cache), "--no-progress", env=env)
+                   "--cache", str(shared_cache), "--no-progress")
     assert run.returncode == 0, run.stderr
     summary = json.loads((tmp_path / "plugin" / "summary.json").read_text())
     assert summary["method"] == "centre"
@@ -101,7 +107,7 @@ def test_plugin_package_is_listed_and_evaluated(tmp_path, shared_cache, plugin_e
     out = tmp_path / "learned"
     run = _harness("run", "--method", "mean_place", "--task", "corner", "--split", "ut",
                    "--episodes", "1", "--demos", "2", "--preset", "tiny", "--out", str(out),
-                   "--cache", str(shared_cache), "--no-progress", env=env)
+                   "--cache", str(shared_cache), "--no-progress")
     assert run.returncode == 0, run.stderr
     assert "| mean_place | corner |" in run.stdout
     saved = json.loads((out / "checkpoint" / "policy.json").read_text())
@@ -111,7 +117,7 @@ def test_plugin_package_is_listed_and_evaluated(tmp_path, shared_cache, plugin_e
     # a second `run` reuses the finished checkpoint: its sitting adds to the first's
     again = _harness("run", "--method", "mean_place", "--task", "corner", "--split", "ut",
                      "--episodes", "1", "--demos", "2", "--preset", "tiny", "--out", str(out),
-                     "--cache", str(shared_cache), "--no-progress", env=env)
+                     "--cache", str(shared_cache), "--no-progress")
     assert again.returncode == 0, again.stderr
     reused = json.loads((out / "checkpoint" / "training_timing.json").read_text())
     assert reused["sittings"][0]["seconds"] == timing["train_seconds"]
@@ -124,14 +130,14 @@ def test_plugin_package_is_listed_and_evaluated(tmp_path, shared_cache, plugin_e
     multi = tmp_path / "multi"
     train = _harness("train", "--method", "mean_place", "--task", "all", "--episodes", "1",
                      "--preset", "tiny", "--out", str(multi), "--cache", str(shared_cache),
-                     "--no-progress", env=env)
+                     "--no-progress")
     assert train.returncode == 0, train.stderr
     trained_on = json.loads((multi / "training.json").read_text())["dataset_parameters"]
     assert trained_on["tasks"] == ["corner", "triangle", "half", "tshirt", "trousers"]
     run = _harness("eval", "--method", "mean_place", "--task", "half", "--checkpoint",
                    str(multi), "--split", "si", "--episodes", "1", "--preset", "tiny",
                    "--out", str(tmp_path / "multi-eval"), "--cache", str(shared_cache),
-                   "--no-progress", env=env)
+                   "--no-progress")
     assert run.returncode == 0, run.stderr
     assert "| mean_place | half |" in run.stdout
 
@@ -198,8 +204,8 @@ def test_bad_counts_and_configs_are_refused_in_one_line(argv, message, tmp_path,
     assert not (out / "records.jsonl").exists()
 
 
-def test_list_aligns_columns_to_the_longest_name(plugin_env):
-    listed = _harness("list", env=plugin_env)
+def test_list_aligns_columns_to_the_longest_name(plugins):
+    listed = _harness("list")
     assert listed.returncode == 0, listed.stderr
     lines = listed.stdout.splitlines()
     methods = lines[lines.index("methods:") + 1:]

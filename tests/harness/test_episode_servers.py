@@ -3,25 +3,24 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import pytest
 
+from harness.cli import main
 
-def _eval(out, cache, env, method: str, workers: int) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "harness.cli", "eval", "--method", method, "--task", "corner",
-         "--split", "si,ut", "--episodes", "2", "--preset", "tiny", "--out", str(out),
-         "--cache", str(cache), "--no-progress", "--workers", str(workers)],
-        capture_output=True, text=True, env=env)
+
+def _eval(out, cache, method: str, workers: int) -> int:
+    """`harness eval` in this process (the test plugin on sys.path: the `plugins` fixture)."""
+    return main(["eval", "--method", method, "--task", "corner", "--split", "si,ut",
+                 "--episodes", "2", "--preset", "tiny", "--out", str(out), "--cache",
+                 str(cache), "--no-progress", "--workers", str(workers)])
 
 
 @pytest.mark.slow
-def test_results_do_not_depend_on_workers_or_batching(tmp_path, shared_cache, plugin_env):
-    one = _eval(tmp_path / "w1", shared_cache, plugin_env, "batched_centre", 1)
-    two = _eval(tmp_path / "w2", shared_cache, plugin_env, "batched_centre", 2)
-    assert one.returncode == 0 and two.returncode == 0, (one.stderr, two.stderr)
+def test_results_do_not_depend_on_workers_or_batching(tmp_path, shared_cache, plugins):
+    one = _eval(tmp_path / "w1", shared_cache, "batched_centre", 1)
+    two = _eval(tmp_path / "w2", shared_cache, "batched_centre", 2)
+    assert one == 0 and two == 0, (one, two)
     # records in finishing order, each digest chained to the line before: compare content
     records = [sorted(json.dumps({k: v for k, v in json.loads(line).items() if k != "digest"},
                                  sort_keys=True)

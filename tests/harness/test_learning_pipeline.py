@@ -1,9 +1,16 @@
 """The learning foundation end to end: a tiny torch heatmap method (a test plugin) trains
 on all five tasks through baselines.common, resumes a killed training, loads once, acts
-batched, and evaluates to the same bits with one or two workers (tiny preset)."""
+batched, and evaluates to the same bits with one or two workers (tiny preset).
+
+The commands run in this process (`harness.cli.main`, the benchmark's `main`), with the
+plugin installed on sys.path (the `plugins` fixture), except the training that is killed:
+a SIGKILL needs a process of its own."""
 
 from __future__ import annotations
 
+import contextlib
+import importlib.util
+import io
 import json
 import os
 import signal
@@ -11,9 +18,11 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
+from harness.cli import main
 from tasks import list_tasks
 
 pytest.importorskip("torch")
@@ -21,24 +30,31 @@ pytest.importorskip("torch")
 REPO = Path(__file__).resolve().parents[2]
 
 
-def _harness(*args: str, env: dict) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "harness.cli", *args], capture_output=True,
-                          text=True, env=env)
+def _called(entry, argv: list[str]) -> SimpleNamespace:
+    """`entry(argv)` in this process: its exit status (an argparse error's SystemExit
+    included) and what it printed, as a fresh interpreter would have exited and printed."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = entry(argv)
+        except SystemExit as exit_:
+            code = exit_.code
+    return SimpleNamespace(returncode=code, stdout=out.getvalue(), stderr=err.getvalue())
 
 
-def _run(out, cache, env, workers: int) -> subprocess.CompletedProcess:
-    return _harness("run", "--method", "tiny_heatmap", "--task", "all", "--preset", "tiny",
-                    "--episodes", "1", "--demos", "1", "--split", "si", "--device", "cpu",
-                    "--out", str(out), "--cache", str(cache), "--no-progress",
-                    "--workers", str(workers), env=env)
+def _run(out, cache, workers: int) -> SimpleNamespace:
+    return _called(main, ["run", "--method", "tiny_heatmap", "--task", "all", "--preset",
+                          "tiny", "--episodes", "1", "--demos", "1", "--split", "si",
+                          "--device", "cpu", "--out", str(out), "--cache", str(cache),
+                          "--no-progress", "--workers", str(workers)])
 
 
 @pytest.mark.slow
 def test_run_all_trains_once_and_evaluates_the_same_with_any_workers(tmp_path, shared_cache,
-                                                                     plugin_env):
-    one = _run(tmp_path / "w1", shared_cache, plugin_env, 1)
+                                                                     plugins):
+    one = _run(tmp_path / "w1", shared_cache, 1)
     assert one.returncode == 0, one.stderr
-    two = _run(tmp_path / "w2", shared_cache, plugin_env, 2)
+    two = _run(tmp_path / "w2", shared_cache, 2)
     assert two.returncode == 0, two.stderr
     rows = [line for line in one.stdout.splitlines() if line.startswith("| tiny_heatmap |")]
     assert [row.split("|")[2].strip() for row in rows] == list_tasks()
@@ -54,15 +70,15 @@ def test_run_all_trains_once_and_evaluates_the_same_with_any_workers(tmp_path, s
         assert a["splits"] == b["splits"], task
         assert a["splits"]["si"]["steps"] > 0
         assert _records(tmp_path / "w1" / task) == _records(tmp_path / "w2" / task)
-    _check_heldout_accuracy(ckpt, plugin_env)
+    _check_heldout_accuracy(ckpt)
 
 
-def _check_heldout_accuracy(checkpoint, env) -> None:
+def _check_heldout_accuracy(checkpoint) -> None:
     """benchmarks/heldout_accuracy.py measures the checkpoint on its own validation
     episodes: one row per held-out task, then the row of all of them."""
     from harness.data import DemoDataset
 
-    done = _heldout_accuracy(checkpoint, env)
+    done = _heldout_accuracy(checkpoint)
     assert done.returncode == 0, done.stderr
     training = json.loads((checkpoint / "training.json").read_text())
     assert training["method_preset"] == "tiny"  # no --method-preset: the default, named
@@ -75,7 +91,7 @@ def _check_heldout_accuracy(checkpoint, env) -> None:
     assert rows.pop("all") == str(steps) and steps > 0
     assert set(rows) == {dataset.episode(e).task for _, e, _ in held}
     # --split train: the trained-on episodes, spread over the tasks (the first and the last)
-    done = _heldout_accuracy(checkpoint, env, "--split", "train", "--max-episodes", "2")
+    done = _heldout_accuracy(checkpoint, "--split", "train", "--max-episodes", "2")
     assert done.returncode == 0, done.stderr
     trained = _trainer_split(dataset, training, "train")
     episodes = sorted({e for _, e, _ in trained})
@@ -83,13 +99,17 @@ def _check_heldout_accuracy(checkpoint, env) -> None:
     assert "2 trained-on episodes" in done.stdout
     all_row = next(line for line in done.stdout.splitlines() if line.startswith("| all |"))
     assert all_row.split("|")[2].strip() == str(sum(e in chosen for _, e, _ in trained))
-    bad = _heldout_accuracy(checkpoint, env, "--max-episodes", "0")
+    bad = _heldout_accuracy(checkpoint, "--max-episodes", "0")
     assert bad.returncode == 2 and "--max-episodes must be at least 1" in bad.stderr
 
 
-def _heldout_accuracy(checkpoint, env, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(REPO / "benchmarks" / "heldout_accuracy.py"),
-                           str(checkpoint), *args], capture_output=True, text=True, env=env)
+def _heldout_accuracy(checkpoint, *args: str) -> SimpleNamespace:
+    """benchmarks/heldout_accuracy.py's `main`, which its `__main__` block exits with."""
+    spec = importlib.util.spec_from_file_location(
+        "heldout_accuracy", REPO / "benchmarks" / "heldout_accuracy.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return _called(module.main, [str(checkpoint), *args])
 
 
 def _trainer_split(dataset, training: dict, split: str) -> list:
@@ -109,18 +129,20 @@ def _records(out) -> list[dict]:
                   key=lambda r: (r["split"], r["episode"]))
 
 
-def _train(out, cache, env, epochs: int, **kw) -> list[str]:
-    return [sys.executable, "-m", "harness.cli", "train", "--method", "tiny_heatmap",
-            "--task", "all", "--episodes", "1", "--preset", "tiny", "--device", "cpu",
-            "--method-config", json.dumps({"epochs": epochs}), "--out", str(out),
-            "--cache", str(cache), "--no-progress"]
+def _train(out, cache, epochs: int) -> list[str]:
+    return ["train", "--method", "tiny_heatmap", "--task", "all", "--episodes", "1",
+            "--preset", "tiny", "--device", "cpu", "--method-config",
+            json.dumps({"epochs": epochs}), "--out", str(out), "--cache", str(cache),
+            "--no-progress"]
 
 
 @pytest.mark.slow
-def test_a_killed_training_resumes_to_the_same_weights(tmp_path, shared_cache, plugin_env):
+def test_a_killed_training_resumes_to_the_same_weights(tmp_path, shared_cache, plugin_env,
+                                                       plugins):
     epochs = 30
     killed = tmp_path / "killed"
-    proc = subprocess.Popen(_train(killed, shared_cache, plugin_env, epochs),
+    proc = subprocess.Popen([sys.executable, "-m", "harness.cli",
+                             *_train(killed, shared_cache, epochs)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             env=plugin_env, start_new_session=True)
     last = killed / "checkpoints" / "last" / "state.json"
@@ -131,12 +153,10 @@ def test_a_killed_training_resumes_to_the_same_weights(tmp_path, shared_cache, p
     proc.wait()
     assert last.exists(), "the training should have saved an epoch before the kill"
     assert not (killed / "training.json").exists(), "killed before it finished"
-    resumed = subprocess.run(_train(killed, shared_cache, plugin_env, epochs),
-                             capture_output=True, text=True, env=plugin_env)
+    resumed = _called(main, _train(killed, shared_cache, epochs))
     assert resumed.returncode == 0, resumed.stderr
     fresh = tmp_path / "fresh"
-    straight = subprocess.run(_train(fresh, shared_cache, plugin_env, epochs),
-                              capture_output=True, text=True, env=plugin_env)
+    straight = _called(main, _train(fresh, shared_cache, epochs))
     assert straight.returncode == 0, straight.stderr
     assert (killed / "policy" / "model.safetensors").read_bytes() == (
         fresh / "policy" / "model.safetensors").read_bytes()

@@ -1,13 +1,12 @@
-"""BiFold end to end through the command line: `harness run` builds two tiny corner
-demonstrations, trains the tiny preset on them through the shared trainer, and evaluates
-one episode; the checkpoint it leaves then loads and acts on a demonstration's
-observation (the tiny simulator preset; about 25 s on 2 cores)."""
+"""BiFold end to end through the command line: `harness run` (in this process) builds two
+tiny corner demonstrations, or finds them in the run's shared cache (tests/conftest.py),
+trains the tiny preset on them through the shared trainer, and evaluates one episode; the
+checkpoint it leaves then loads and acts on a demonstration's observation (the tiny
+simulator preset; about 25 s on 2 cores)."""
 
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from dataclasses import asdict
 from pathlib import Path
 
@@ -18,23 +17,21 @@ pytest.importorskip("transformers")
 
 from baselines.bifold.config import PRESETS  # noqa: E402
 from baselines.common.data import DemoTorchDataset  # noqa: E402
+from harness.cli import main  # noqa: E402
 from harness.data import DemoDataset  # noqa: E402
 from harness.methods.registry import get_method  # noqa: E402
 
 
 @pytest.mark.slow
-def test_run_trains_and_evaluates_the_tiny_preset(tmp_path):
+def test_run_trains_and_evaluates_the_tiny_preset(tmp_path, shared_cache, capsys):
     out = tmp_path / "run"
-    done = subprocess.run(
-        [sys.executable, "-m", "harness.cli", "run", "--method", "bifold", "--task", "corner",
-         "--preset", "tiny", "--method-preset", "tiny", "--demos", "2", "--episodes", "1",
-         "--split", "si", "--device", "cpu", "--workers", "1", "--no-progress",
-         "--out", str(out), "--cache", str(tmp_path / "cache")],
-        # 300 s was enough in every CI run alone, and ran out in one that shared the cores
-        # with a long evaluation; 900 s leaves room for that (a hang still fails)
-        capture_output=True, text=True, timeout=900)
-    assert done.returncode == 0, done.stderr[-3000:]
-    assert any(line.startswith("| bifold | corner |") for line in done.stdout.splitlines())
+    code = main(["run", "--method", "bifold", "--task", "corner", "--preset", "tiny",
+                 "--method-preset", "tiny", "--demos", "2", "--episodes", "1", "--split", "si",
+                 "--device", "cpu", "--workers", "1", "--no-progress", "--out", str(out),
+                 "--cache", str(shared_cache)])
+    done = capsys.readouterr()
+    assert code == 0, done.err[-3000:]
+    assert any(line.startswith("| bifold | corner |") for line in done.out.splitlines())
 
     checkpoint = out / "checkpoint"
     assert (checkpoint / "policy" / "model.safetensors").exists()
@@ -45,7 +42,7 @@ def test_run_trains_and_evaluates_the_tiny_preset(tmp_path):
     assert si["episodes"] == 1 and si["method_steps"] > 0
     assert si["method_error_episodes"] == 0 and si["refused_steps"] == 0
 
-    dataset = next(line.split(": ", 1)[1] for line in done.stdout.splitlines()
+    dataset = next(line.split(": ", 1)[1] for line in done.out.splitlines()
                    if line.startswith("dataset: "))
     samples = DemoTorchDataset(DemoDataset(Path(dataset)), context_frames=3)
     assert len(samples) > 0

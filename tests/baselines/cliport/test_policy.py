@@ -5,8 +5,6 @@ through the registered method's code path. The `tiny` preset throughout."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from dataclasses import asdict, replace
 from types import SimpleNamespace
 
@@ -23,6 +21,7 @@ from baselines.cliport.method import CLIPortMethod  # noqa: E402
 from baselines.common.data import DemoTorchDataset  # noqa: E402
 from baselines.common.heatmaps import argmax_pixels  # noqa: E402
 from harness.camera import Camera  # noqa: E402
+from harness.cli import main  # noqa: E402
 from harness.data import DatasetWriter, DemoDataset, DemoEpisode, DemoStep  # noqa: E402
 from harness.methods.registry import list_methods  # noqa: E402
 from harness.types import Observation  # noqa: E402
@@ -323,16 +322,16 @@ def test_the_method_declares_its_presets():
 @pytest.mark.skipif("cliport" not in list_methods(),
                     reason="the cliport entry point is not installed (pip install -e .)")
 @pytest.mark.slow
-def test_run_trains_and_evaluates_the_tiny_preset(tmp_path):
-    """`harness run` end to end: two tiny corner demonstrations, the tiny preset, one
-    evaluation episode (the tiny simulator preset)."""
+def test_run_trains_and_evaluates_the_tiny_preset(tmp_path, shared_cache, capsys):
+    """`harness run` end to end, in this process: two tiny corner demonstrations (built, or
+    found in the run's shared cache, tests/conftest.py), the tiny preset, one evaluation
+    episode (the tiny simulator preset)."""
     out = tmp_path / "run"
-    done = subprocess.run(
-        [sys.executable, "-m", "harness.cli", "run", "--method", "cliport", "--task",
-         "corner", "--preset", "tiny", "--method-preset", "tiny", "--demos", "2",
-         "--episodes", "1", "--split", "si", "--device", "cpu", "--workers", "1",
-         "--no-progress", "--out", str(out), "--cache", str(tmp_path / "cache")],
-        capture_output=True, text=True, timeout=600)  # about 30 s on 2 idle cores
-    assert done.returncode == 0, done.stderr[-3000:]
-    assert any(line.startswith("| cliport | corner |") for line in done.stdout.splitlines())
+    code = main(["run", "--method", "cliport", "--task", "corner", "--preset", "tiny",
+                 "--method-preset", "tiny", "--demos", "2", "--episodes", "1", "--split", "si",
+                 "--device", "cpu", "--workers", "1", "--no-progress", "--out", str(out),
+                 "--cache", str(shared_cache)])  # about 30 s on 2 idle cores
+    done = capsys.readouterr()
+    assert code == 0, done.err[-3000:]
+    assert any(line.startswith("| cliport | corner |") for line in done.out.splitlines())
     assert (out / "checkpoint" / "policy" / "model.safetensors").exists()

@@ -44,8 +44,9 @@ def _harness(*argv: str) -> SimpleNamespace:
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
-    """One `harness run` of the tiny preset on all three test splits."""
+def run(tmp_path_factory, shared_cache):
+    """One `harness run` of the tiny preset on all three test splits (its demonstrations
+    built, or found in the run's shared cache: tests/conftest.py)."""
     if "foldsformer" not in list_methods():  # an install from before its entry point
         register_method("foldsformer")(FoldsformerMethod)
     tmp = tmp_path_factory.mktemp("foldsformer")
@@ -53,7 +54,7 @@ def run(tmp_path_factory):
     done = _harness("run", "--method", "foldsformer", "--task", "corner", "--preset", "tiny",
                     "--method-preset", "tiny", "--demos", "2", "--episodes", "1",
                     "--split", "si,usi,ut", "--device", "cpu", "--workers", "1",
-                    "--no-progress", "--out", str(out), "--cache", str(tmp / "cache"))
+                    "--no-progress", "--out", str(out), "--cache", str(shared_cache))
     assert done.code == 0, done.stderr[-3000:]
     dataset = next(line.split(": ", 1)[1] for line in done.stdout.splitlines()
                    if line.startswith("dataset: "))
