@@ -204,8 +204,10 @@ def test_bad_counts_and_configs_are_refused_in_one_line(argv, message, tmp_path,
     assert not (out / "records.jsonl").exists()
 
 
-def test_list_aligns_columns_to_the_longest_name(plugins):
-    listed = _harness("list")
+def test_list_aligns_columns_to_the_longest_name(plugin_env):
+    # a fresh interpreter: this one lists the methods other test modules registered too
+    listed = subprocess.run([sys.executable, "-m", "harness.cli", "list"], capture_output=True,
+                            text=True, env=plugin_env)
     assert listed.returncode == 0, listed.stderr
     lines = listed.stdout.splitlines()
     methods = lines[lines.index("methods:") + 1:]
