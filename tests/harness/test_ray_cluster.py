@@ -125,10 +125,15 @@ def cluster(plugin_env):
         shutil.rmtree(temp, ignore_errors=True)
 
 
+def _eval_args(method: str, out: Path, cache: Path, *extra: str) -> list[str]:
+    return ["eval", "--method", method, "--task", "triangle", "--split", "si,ut",
+            "--episodes", str(EPISODES), "--preset", "tiny", "--out", str(out),
+            "--cache", str(cache), "--no-progress", *extra]
+
+
 def _eval(method: str, out: Path, cache: Path, *extra: str) -> list[str]:
-    return [sys.executable, "-m", "harness.cli", "eval", "--method", method, "--task",
-            "triangle", "--split", "si,ut", "--episodes", str(EPISODES), "--preset", "tiny",
-            "--out", str(out), "--cache", str(cache), "--no-progress", *extra]
+    """The driver's command line, as a user runs it."""
+    return [sys.executable, "-m", "harness.cli", *_eval_args(method, out, cache, *extra)]
 
 
 def _on(cluster: Cluster) -> list[str]:
@@ -136,15 +141,18 @@ def _on(cluster: Cluster) -> list[str]:
 
 
 @pytest.fixture(scope="module")
-def local_runs(tmp_path_factory, shared_cache, plugin_env) -> dict[str, Path]:
-    """The local runs every cluster run must match: the batched plugin and `random`."""
+def local_runs(tmp_path_factory, shared_cache, plugin_site) -> dict[str, Path]:
+    """The local runs every cluster run must match: the batched plugin and `random`, run in
+    this process (`harness.cli.main`) with the plugin on sys.path."""
+    from harness.cli import main
+
     base = tmp_path_factory.mktemp("local")
     runs = {}
-    for method in ("batched_centre", "random"):
-        done = subprocess.run(_eval(method, base / method, shared_cache, "--workers", "2"),
-                              capture_output=True, text=True, env=plugin_env)
-        assert done.returncode == 0, done.stderr
-        runs[method] = base / method
+    with pytest.MonkeyPatch.context() as patch:
+        patch.syspath_prepend(str(plugin_site))
+        for method in ("batched_centre", "random"):
+            assert main(_eval_args(method, base / method, shared_cache, "--workers", "2")) == 0
+            runs[method] = base / method
     return runs
 
 

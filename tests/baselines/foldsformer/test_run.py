@@ -32,7 +32,9 @@ from harness.cli import main  # noqa: E402
 from harness.data import DemoDataset  # noqa: E402
 from harness.methods.registry import get_method, list_methods, register_method  # noqa: E402
 
-pytestmark = pytest.mark.slow  # trains and evaluates real runs (README, "Tests")
+# trains and evaluates real runs (README, "Tests"); one worker runs the module, so that its
+# `run` fixture is made once (pytest-xdist would otherwise give each worker its own)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("foldsformer-run")]
 
 
 def _harness(*argv: str) -> SimpleNamespace:
