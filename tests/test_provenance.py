@@ -143,7 +143,6 @@ def _pip_reported(names: list[str]) -> dict[str, str]:
     return reported
 
 
-@pytest.mark.slow
 def test_dependency_licences_match_what_pip_reports() -> None:
     table = _licence_table()
     runtime = {re.split(r"[<>=!~ \[]", d)[0].lower() for d in metadata.requires("fold-harness")
