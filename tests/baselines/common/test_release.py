@@ -41,16 +41,6 @@ def _needs(name: str) -> None:
 
 
 @pytest.fixture(scope="module")
-def shared_cache(tmp_path_factory) -> Path:
-    """The directory of tests/harness/conftest.py's `shared_cache` (same rule)."""
-    root = tmp_path_factory.getbasetemp()
-    base = root.parent if root.name.startswith("popen-gw") else root
-    path = base / "shared-fold-harness-cache"
-    path.mkdir(exist_ok=True)
-    return path
-
-
-@pytest.fixture(scope="module")
 def dataset(shared_cache) -> Path:
     from harness.demos import DemoConfig, generate_demos
 
