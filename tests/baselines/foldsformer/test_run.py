@@ -32,7 +32,9 @@ from harness.cli import main  # noqa: E402
 from harness.data import DemoDataset  # noqa: E402
 from harness.methods.registry import get_method, list_methods, register_method  # noqa: E402
 
-pytestmark = pytest.mark.slow  # trains and evaluates real runs (README, "Tests")
+# trains and evaluates real runs (README, "Tests"); one worker runs the module, so that its
+# `run` fixture is made once (pytest-xdist would otherwise give each worker its own)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("foldsformer-run")]
 
 
 def _harness(*argv: str) -> SimpleNamespace:
@@ -44,8 +46,9 @@ def _harness(*argv: str) -> SimpleNamespace:
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
-    """One `harness run` of the tiny preset on all three test splits."""
+def run(tmp_path_factory, shared_cache):
+    """One `harness run` of the tiny preset on all three test splits (its demonstrations
+    built, or found in the run's shared cache: tests/conftest.py)."""
     if "foldsformer" not in list_methods():  # an install from before its entry point
         register_method("foldsformer")(FoldsformerMethod)
     tmp = tmp_path_factory.mktemp("foldsformer")
@@ -53,7 +56,7 @@ def run(tmp_path_factory):
     done = _harness("run", "--method", "foldsformer", "--task", "corner", "--preset", "tiny",
                     "--method-preset", "tiny", "--demos", "2", "--episodes", "1",
                     "--split", "si,usi,ut", "--device", "cpu", "--workers", "1",
-                    "--no-progress", "--out", str(out), "--cache", str(tmp / "cache"))
+                    "--no-progress", "--out", str(out), "--cache", str(shared_cache))
     assert done.code == 0, done.stderr[-3000:]
     dataset = next(line.split(": ", 1)[1] for line in done.stdout.splitlines()
                    if line.startswith("dataset: "))
