@@ -17,6 +17,9 @@
 #   METHODS="deng" STAGES="learned" bash results/make_table1.sh
 #   WORKERS=16 bash results/make_table1.sh          # on a bigger machine (docs/ray.md)
 #   harness table results/table1 --ci               # the table, with intervals
+#   PRESET=tiny EPISODES=1 DEMOS=2 TASKS=corner METHODS=deng CACHE=/tmp/t1/cache \
+#     TUNE_ARGS='--method-preset tiny --method-config {"val_fraction":0.5}' \
+#     OUT=/tmp/t1/table1 bash results/make_table1.sh   # a 4-minute smoke run of every stage
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
