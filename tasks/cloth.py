@@ -12,6 +12,9 @@ Ranges follow Deng et al.'s demo generation and cached configurations (docs/prot
   settling), rotation U(-40, 40) deg: T-shirt width U(0.30, 0.50) m sleeve tip to sleeve
   tip, height = width * U(0.53, 0.92); trousers width U(0.22, 0.26) m across the
   waist-and-legs silhouette, height U(0.22, 0.38) m;
+* the bimanual suite's skirt, width U(0.30, 0.40) m, height = width * U(0.75, 0.95), and
+  sleeveless top, width U(0.28, 0.36) m, height = width * U(1.0, 1.25), rotated by the
+  range its tasks pass (tasks/bimanual/suite.py);
 * planar shift of the centre U(-0.02, 0.02) m per axis in the `train` split only: Deng's
   evaluation rotates the cached cloth but does not shift it.
 
@@ -36,6 +39,8 @@ TSHIRT_WIDTH_M = (0.30, 0.50)
 TSHIRT_HEIGHT_RATIO = (0.53, 0.92)
 TROUSERS_WIDTH_M = (0.22, 0.26)
 TROUSERS_HEIGHT_M = (0.22, 0.38)
+SKIRT_WIDTH_M, SKIRT_HEIGHT_RATIO = (0.30, 0.40), (0.75, 0.95)
+TOP_WIDTH_M, TOP_HEIGHT_RATIO = (0.28, 0.36), (1.0, 1.25)
 SHIFT_M = 0.02  # demonstrations only
 SHIFTED_SPLITS = ("train",)
 
@@ -59,14 +64,20 @@ def _size(rng: random.Random, kind: str) -> tuple[float, float]:
         return width, width * rng.uniform(*TSHIRT_HEIGHT_RATIO)
     if kind == "trousers":
         return rng.uniform(*TROUSERS_WIDTH_M), rng.uniform(*TROUSERS_HEIGHT_M)
+    if kind in ("skirt", "top"):
+        width = rng.uniform(*(SKIRT_WIDTH_M if kind == "skirt" else TOP_WIDTH_M))
+        ratio = SKIRT_HEIGHT_RATIO if kind == "skirt" else TOP_HEIGHT_RATIO
+        return width, width * rng.uniform(*ratio)
     raise ValueError(f"unknown cloth kind {kind!r}; valid kinds: "
-                     f"{', '.join(ROTATION_RANGE_DEG)}")
+                     f"{', '.join([*ROTATION_RANGE_DEG, 'skirt', 'top'])}")
 
 
-def draw_cloth(rng: random.Random, kind: str, split: str) -> ClothSetup:
-    """One initial configuration of `kind`, drawn from the episode stream `rng`."""
+def draw_cloth(rng: random.Random, kind: str, split: str,
+               rotation_deg: tuple[float, float] | None = None) -> ClothSetup:
+    """One initial configuration of `kind`, drawn from the episode stream `rng`; its
+    rotation from `rotation_deg`, by default the kind's ROTATION_RANGE_DEG."""
     width, height = _size(rng, kind)
-    rotation = rng.uniform(*ROTATION_RANGE_DEG[kind])
+    rotation = rng.uniform(*(rotation_deg or ROTATION_RANGE_DEG[kind]))
     shift = ((rng.uniform(-SHIFT_M, SHIFT_M), rng.uniform(-SHIFT_M, SHIFT_M))
              if split in SHIFTED_SPLITS else (0.0, 0.0))
     return ClothSetup(

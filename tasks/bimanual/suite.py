@@ -33,19 +33,9 @@ from tasks.bimanual.annotate import Annotation, annotate
 from tasks.bimanual.keypoints import keypoint_uv, place_uv, uv_location
 from tasks.bimanual.routes import ROUTES, Move, Route, Step
 from tasks.bimanual.templates import template_set
-from tasks.cloth import (
-    RECTANGLE_LONG_SIDE_M,
-    RECTANGLE_RATIO,
-    SHIFT_M,
-    SHIFTED_SPLITS,
-    TROUSERS_HEIGHT_M,
-    TROUSERS_WIDTH_M,
-    TSHIRT_HEIGHT_RATIO,
-    TSHIRT_WIDTH_M,
-)
-from tasks.plan import ArmPlan, BimanualStepPlan, ClothSetup, EpisodePlan
+from tasks.cloth import draw_cloth
+from tasks.plan import ArmPlan, BimanualStepPlan, EpisodePlan
 from tasks.registry import (
-    appearance_seed,
     register_task,
     stream_seed,
     validate_seed,
@@ -63,34 +53,8 @@ HELD_OUT: dict[str, frozenset[tuple[str, str]]] = {
 }
 
 ROTATION_DEG = (-30.0, 30.0)
-SKIRT_WIDTH_M, SKIRT_HEIGHT_RATIO = (0.30, 0.40), (0.75, 0.95)
-TOP_WIDTH_M, TOP_HEIGHT_RATIO = (0.28, 0.36), (1.0, 1.25)
 LIFT_HEIGHT_M = 0.125  # Deng's T-shirt and Half lift height (tasks/data/deng_task_protocol.json)
 SPEED_SCALE = 1.0  # the simulator's default gripper speed
-
-
-def _size(rng: random.Random, kind: str) -> tuple[float, float]:
-    if kind == "rectangle":
-        long = rng.uniform(*RECTANGLE_LONG_SIDE_M)
-        return long, long * rng.uniform(*RECTANGLE_RATIO)
-    if kind == "tshirt":
-        width = rng.uniform(*TSHIRT_WIDTH_M)
-        return width, width * rng.uniform(*TSHIRT_HEIGHT_RATIO)
-    if kind == "trousers":
-        return rng.uniform(*TROUSERS_WIDTH_M), rng.uniform(*TROUSERS_HEIGHT_M)
-    width = rng.uniform(*(SKIRT_WIDTH_M if kind == "skirt" else TOP_WIDTH_M))
-    return width, width * rng.uniform(*(SKIRT_HEIGHT_RATIO if kind == "skirt"
-                                        else TOP_HEIGHT_RATIO))
-
-
-def draw_bimanual_cloth(rng: random.Random, kind: str, split: str) -> ClothSetup:
-    """One initial configuration of `kind`, in tasks/cloth.py's draw order."""
-    width, height = _size(rng, kind)
-    rotation = rng.uniform(*ROTATION_DEG)
-    shift = ((rng.uniform(-SHIFT_M, SHIFT_M), rng.uniform(-SHIFT_M, SHIFT_M))
-             if split in SHIFTED_SPLITS else (0.0, 0.0))
-    return ClothSetup(kind=kind, width_m=width, height_m=height, rotation_deg=rotation,
-                      shift_m=shift, appearance_seed=appearance_seed(split, rng.randrange(2**30)))
 
 
 def _locations(kind: str, move: Move | None):
@@ -167,7 +131,7 @@ class BimanualTask:
         validate_split(split)
         validate_seed(seed)
         rng = random.Random(stream_seed(self.name, split, seed))
-        cloth = draw_bimanual_cloth(rng, self.cloth_kind, split)
+        cloth = draw_cloth(rng, self.cloth_kind, split, ROTATION_DEG)
         choices = self.route_choices(split)
         _, route_steps = choices[rng.randrange(len(choices))]
         steps = tuple(self._step(i, s, rng, split) for i, s in enumerate(route_steps))
