@@ -38,7 +38,12 @@ import torch
 from safetensors.torch import load_model, save_model
 
 from harness.data.manifest import file_digest
-from harness.util.atomic_files import new_file_mode, temporary_directory
+from harness.util.atomic_files import (
+    fsync_file,
+    new_file_mode,
+    replace_directory,
+    temporary_directory,
+)
 from harness.util.jsonvalues import canonical_json, jsonable
 
 __all__ = [
@@ -85,14 +90,6 @@ def _write_text(path: Path, text: str) -> None:
         handle.write(text)
 
 
-def _fsync(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
 def save_checkpoint(directory: str | os.PathLike, config: Mapping[str, Any],
                     model: torch.nn.Module, optimizer: torch.optim.Optimizer | None = None,
                     *, epoch: int, data_digest: str, extra: Mapping[str, Any] | None = None,
@@ -119,14 +116,8 @@ def save_checkpoint(directory: str | os.PathLike, config: Mapping[str, Any],
                  "sha256": {name: file_digest(tmp / name) for name in FILES[:3]}}
         _write_text(tmp / STATE_FILE, canonical_json(state))
         for name in FILES:
-            _fsync(tmp / name)
-        old = None
-        if target.exists():
-            old = temporary_directory(target.parent, f".{target.name}.old-")
-            os.replace(target, old / target.name)
-        os.replace(tmp, target)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
+            fsync_file(tmp / name)
+        replace_directory(tmp, target)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

@@ -47,7 +47,12 @@ from harness.methods.release import (
     read_release,
     write_manifest,
 )
-from harness.util.atomic_files import new_file_mode, temporary_directory
+from harness.util.atomic_files import (
+    fsync_file,
+    new_file_mode,
+    replace_directory,
+    temporary_directory,
+)
 
 if TYPE_CHECKING:
     from baselines.common.learned import LearnedMethod
@@ -86,14 +91,6 @@ def rebuilt_names(method: LearnedMethod, stored_config: dict,
                   if all(name in build and same_bytes(tensor, build[name]) for build in builds))
 
 
-def _fsync(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
 def export_release(method: LearnedMethod, checkpoint: Path, out: Path) -> Path:
     """Write the release of the training directory `checkpoint` to `out` (replacing a
     release there) and return it (module docstring)."""
@@ -126,9 +123,9 @@ def export_release(method: LearnedMethod, checkpoint: Path, out: Path) -> Path:
                 shutil.copyfile(checkpoint / name, tmp / name)
         write_manifest(tmp, meta)
         for path in tmp.iterdir():
-            _fsync(path)
+            fsync_file(path)
         _check_round_trip(method, tmp, trained, out)
-        _replace(tmp, out)
+        replace_directory(tmp, out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
@@ -143,17 +140,6 @@ def _check_round_trip(method: LearnedMethod, written: Path,
     if differ:
         raise ReleaseError(f"not exported to {out}: loading the release would not give "
                            f"{len(differ)} tensors of the checkpoint ({differ[0]}, ...)")
-
-
-def _replace(tmp: Path, target: Path) -> None:
-    """`tmp` renamed to `target`, whose old contents (a release, or nothing) go."""
-    old = None
-    if target.exists():
-        old = temporary_directory(target.parent, f".{target.name}.old-")
-        os.replace(target, old / target.name)
-    os.replace(tmp, target)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
 
 
 def _names(names: list[str]) -> str:

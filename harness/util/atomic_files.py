@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import os
 import secrets
+import shutil
 import stat
 from collections.abc import Iterator
 from pathlib import Path
@@ -54,6 +55,29 @@ def temporary_directory(parent: str | Path, prefix: str) -> Path:
     """A new, empty directory `parent/prefix<random>` with the umask's mode (where
     `tempfile.mkdtemp` gives 0700); the caller renames or removes it."""
     return _unique(Path(parent), prefix, "", lambda path: os.mkdir(path, 0o777))
+
+
+def fsync_file(path: str | Path) -> None:
+    """Flush `path`'s contents to disk, before a rename makes them the real file."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def replace_directory(new: str | Path, target: str | Path) -> None:
+    """`new` renamed to `target`; an existing `target` is first moved aside as
+    `.<name>.old-*` and removed after, so a run killed between the two renames leaves the
+    old directory there, never a mixture of both."""
+    new, target = Path(new), Path(target)
+    old = None
+    if target.exists():
+        old = temporary_directory(target.parent, f".{target.name}.old-")
+        os.replace(target, old / target.name)
+    os.replace(new, target)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
 
 
 @contextlib.contextmanager
