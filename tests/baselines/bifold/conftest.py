@@ -140,6 +140,17 @@ def logits_of(policy, observation: Observation):
         return policy.model(rgb, [observation.instruction], ctx, valid)[0].float()
 
 
+class FixedLogits(torch.nn.Module):
+    """A model whose output is given, so a test can take the loss of chosen maps."""
+
+    def __init__(self, logits):
+        super().__init__()
+        self.logits = logits
+
+    def forward(self, rgb, instructions, context_rgb=None, context_valid=None):
+        return self.logits
+
+
 @pytest.fixture(scope="session")
 def bf():
     """The helpers above, for test modules (`--import-mode=importlib` puts no conftest on
@@ -156,5 +167,5 @@ def bf():
                            context_batch=context_batch,
                            training_batch=training_batch, observation=observation,
                            build_policy=build_policy, load_policy=load_policy,
-                           logits_of=logits_of,
+                           logits_of=logits_of, FixedLogits=FixedLogits,
                            INSTRUCTIONS=INSTRUCTIONS, IMAGE=IMAGE, LORA_LAYERS=LORA_LAYERS)

@@ -42,21 +42,13 @@ def test_the_loss_is_bce_against_the_right_arms_gaussians(bf):
     place = gaussian_targets(batch["place_px"][:, RIGHT], h, w, config.sigma_px)
     target = torch.stack([pick, place], 1).clamp(1e-4, 1 - 1e-4)
 
-    class Fixed(torch.nn.Module):
-        def __init__(self, logits):
-            super().__init__()
-            self.logits = logits
-
-        def forward(self, rgb, instructions, context_rgb=None, context_valid=None):
-            return self.logits
-
     loss_fn = loss_function(config)
-    good = loss_fn(Fixed(torch.logit(target)), batch)
-    bad = loss_fn(Fixed(torch.logit(1 - target)), batch)
+    good = loss_fn(bf.FixedLogits(torch.logit(target)), batch)
+    bad = loss_fn(bf.FixedLogits(torch.logit(1 - target)), batch)
     assert good < bad
     moved = dict(batch, pick_px=batch["pick_px"].clone())
     moved["pick_px"][:, 0] = 100.0  # the idle left arm's row
-    assert torch.equal(loss_fn(Fixed(torch.logit(target)), moved), good)
+    assert torch.equal(loss_fn(bf.FixedLogits(torch.logit(target)), moved), good)
     expected = torch.nn.functional.binary_cross_entropy(target, torch.stack([pick, place],
                                                                              1))
     assert torch.allclose(good, expected, atol=1e-5)

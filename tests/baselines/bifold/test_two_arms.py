@@ -18,17 +18,6 @@ from baselines.bifold.method import BiFoldMethod  # noqa: E402
 from baselines.common.arms import instruction_arms  # noqa: E402
 
 
-class Fixed(torch.nn.Module):
-    """A model whose output is given: the loss of chosen maps."""
-
-    def __init__(self, logits):
-        super().__init__()
-        self.logits = logits
-
-    def forward(self, rgb, instructions, context_rgb=None, context_valid=None):
-        return self.logits
-
-
 def one_arm_batch(bf, frames: int = 3):
     """Two samples: both arms act in the first, only the right one in the second."""
     batch = bf.training_batch(2, frames, seed=3)
@@ -59,16 +48,16 @@ def test_ignored_idle_maps_take_no_loss(bf):
     batch = one_arm_batch(bf)
     logits = torch.randn(2, 4, bf.IMAGE, bf.IMAGE, generator=torch.Generator().manual_seed(0))
     loss_fn = loss_function(config)
-    base = loss_fn(Fixed(logits), batch)
+    base = loss_fn(bf.FixedLogits(logits), batch)
     idle = logits.clone()
     idle[1, 0:2] = torch.randn(2, bf.IMAGE, bf.IMAGE) * 10  # sample 1's left pick, place
     moved = dict(batch, pick_px=batch["pick_px"].clone())
     moved["pick_px"][1, 0] = 100.0
-    assert torch.equal(loss_fn(Fixed(idle), moved), base)
+    assert torch.equal(loss_fn(bf.FixedLogits(idle), moved), base)
     for sample, map_index in ((1, 2), (1, 3), (0, 0)):  # acting arms' maps
         acting = logits.clone()
         acting[sample, map_index] += 1.0
-        assert not torch.equal(loss_fn(Fixed(acting), batch), base)
+        assert not torch.equal(loss_fn(bf.FixedLogits(acting), batch), base)
 
 
 def test_zero_idle_maps_push_the_idle_arm_towards_zero(bf):
@@ -83,13 +72,13 @@ def test_zero_idle_maps_push_the_idle_arm_towards_zero(bf):
     assert target[0].flatten(1).amax(1).tolist() == [1.0] * 4
     logits = torch.logit(target.clamp(1e-4, 1 - 1e-4))
     loss_fn = loss_function(config)
-    base = loss_fn(Fixed(logits), batch)
+    base = loss_fn(bf.FixedLogits(logits), batch)
     moved = dict(batch, pick_px=batch["pick_px"].clone())
     moved["pick_px"][1, 0] = 100.0
-    assert torch.equal(loss_fn(Fixed(logits), moved), base)
+    assert torch.equal(loss_fn(bf.FixedLogits(logits), moved), base)
     high = logits.clone()
     high[1, 0:2] = 5.0
-    assert loss_fn(Fixed(high), batch) > base
+    assert loss_fn(bf.FixedLogits(high), batch) > base
 
 
 def test_the_acting_arms_follow_the_confidence_or_the_instruction(bf):
