@@ -24,6 +24,7 @@ from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 
 from tasks.bimanual.locations import check_kind
+from tasks.bimanual.semantic import grasp_ids
 
 Rule = tuple[str, Callable[[float, float], bool]]
 
@@ -74,9 +75,7 @@ def vertex_parts(canonical: Sequence[Sequence[float]], kind: str) -> tuple[str, 
 def grasp_part(canonical: Sequence[Sequence[float]], vertex_ids: Iterable[int],
                kind: str) -> str:
     """The part most of the grasped vertices are in (ties: the earlier part in rule order)."""
-    ids = [int(i) for i in vertex_ids]
-    if not ids:
-        raise ValueError("a grasp needs at least one vertex id")
+    ids = grasp_ids(canonical, vertex_ids)
     rules = _rules(kind)
     counts = Counter(_part(rules, float(canonical[i][0]), float(canonical[i][1])) for i in ids)
     order = part_names(kind)

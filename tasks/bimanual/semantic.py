@@ -44,9 +44,8 @@ def thresholds_for(kind: str) -> Thresholds:
     return THRESHOLDS[check_kind(kind)]
 
 
-def picker_location(canonical: Sequence[Sequence[float]], vertex_ids: Iterable[int],
-                    kind: str) -> PickerLocation:
-    """The semantic location of a grasp (one vertex or several), by majority vote."""
+def grasp_ids(canonical: Sequence[Sequence[float]], vertex_ids: Iterable[int]) -> list[int]:
+    """A grasp's vertex ids as ints; a one-line ValueError for none or one out of range."""
     ids = [int(i) for i in vertex_ids]
     if not ids:
         raise ValueError("a grasp needs at least one vertex id")
@@ -54,6 +53,13 @@ def picker_location(canonical: Sequence[Sequence[float]], vertex_ids: Iterable[i
     bad = [i for i in ids if not 0 <= i < n]
     if bad:
         raise ValueError(f"vertex ids {bad} out of range for {n} vertices")
+    return ids
+
+
+def picker_location(canonical: Sequence[Sequence[float]], vertex_ids: Iterable[int],
+                    kind: str) -> PickerLocation:
+    """The semantic location of a grasp (one vertex or several), by majority vote."""
+    ids = grasp_ids(canonical, vertex_ids)
     cut = thresholds_for(kind)
     right = sum(canonical[i][0] >= cut.horizontal for i in ids)
     top = sum(canonical[i][1] >= cut.vertical for i in ids)
