@@ -25,13 +25,12 @@ import torch.nn.functional as F
 from torch import nn
 
 from baselines.bifold.config import BiFoldConfig
-from baselines.common.arms import LEFT
 from baselines.common.heatmaps import (
     gaussian_targets,
     heatmap_cross_entropy,
     pick_place_cross_entropy,
 )
-from baselines.common.readout import RIGHT
+from baselines.common.readout import LEFT, RIGHT
 from baselines.common.trainer import LossFn
 
 

@@ -29,9 +29,9 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
+from baselines.common.readout import LEFT, RIGHT
 from harness.types import Action, PixelPickPlace
 
-LEFT, RIGHT = 0, 1  # rows of the dataset's per-arm labels ("left", "right")
 IDLE_MAPS = ("zeros", "ignored")
 OFFICIAL_THRESHOLD = 0.01  # bifold/models/__init__.py `BaseModel.threshold`
 _ONE_ARM = re.compile(r"only using the (left|right) arm\W*$", re.IGNORECASE)

@@ -19,7 +19,8 @@ import torch
 from baselines.common.heatmaps import argmax_pixels
 from harness.types import Action, Observation
 
-RIGHT = 1  # the acting arm's row in the dataset's per-arm labels ("left", "right")
+# rows of the dataset's per-arm labels ("left", "right"); a one-arm model's arm is RIGHT
+LEFT, RIGHT = 0, 1
 
 Maps = dict[str, np.ndarray]  # the picture hook's {"pick": HxW, "place": HxW}
 

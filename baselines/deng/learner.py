@@ -13,10 +13,10 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
-from baselines.common.arms import LEFT, RIGHT, acting_rows, picture_arm, two_arm_actions
+from baselines.common.arms import acting_rows, picture_arm, two_arm_actions
 from baselines.common.heatmaps import argmax_pixels, pixel_softmax
 from baselines.common.learner import Learner
-from baselines.common.readout import Maps
+from baselines.common.readout import LEFT, RIGHT, Maps
 from baselines.deng.config import DengConfig, two_arm_config
 from baselines.deng.data import DengSamples, graph_inputs
 from baselines.deng.loss import loss_function

@@ -14,9 +14,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from baselines.common.arms import LEFT
 from baselines.common.heatmaps import gaussian_targets, heatmap_cross_entropy
-from baselines.common.readout import RIGHT
+from baselines.common.readout import LEFT, RIGHT
 from baselines.common.trainer import LossFn
 from baselines.deng.config import DengConfig
 
