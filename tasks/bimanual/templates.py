@@ -17,8 +17,8 @@ sleeve table repeats "...to the centerline of the shirt." as Deng's list does). 
 refinement table is the paper's own and has no unseen part (`unseen` is empty).
 tests/tasks/test_bimanual_annotation.py checks the split against Deng's lists.
 
-Provenance: the text is transcribed from the paper's three tables; the official code at
-commit 11b0671bd3045b30217dc566b83ac68d1da447e6 holds the same strings, under the MIT
+Provenance: the text is transcribed from the paper's three tables; the official code
+(Barbany/bifold) holds the same strings, under the MIT
 licence whose notice (Copyright (c) 2025 Oriol Barbany) the repository's LICENSE carries
 (tasks/data/README.md explains the same route for Deng's protocol data).
 """
