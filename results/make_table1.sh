@@ -15,6 +15,7 @@
 #   bash results/make_table1.sh                     # everything, in that order
 #   STAGES="floors oracle" bash results/make_table1.sh
 #   METHODS="deng" STAGES="learned" bash results/make_table1.sh
+#   STAGES="train" bash results/make_table1.sh     # every checkpoint first, no evaluation
 #   WORKERS=16 bash results/make_table1.sh          # on a bigger machine (docs/ray.md)
 #   harness table results/table1 --ci               # the table, with intervals
 #   PRESET=tiny EPISODES=1 DEMOS=2 TASKS=corner METHODS=deng CACHE=/tmp/t1/cache \
@@ -67,6 +68,18 @@ evaluate() {  # evaluate METHOD TASK [harness eval options...]
     --no-progress --out "$OUT/$method-$task" "$@"
 }
 
+train() {  # train METHOD DATASET: its tuning trials, then the chosen one exported
+  local method=$1 data=$2 chosen
+  # shellcheck disable=SC2086  # the trials are separate arguments
+  timed "tune $method" python benchmarks/tune_small.py --method "$method" \
+    --dataset "$data" --work "$CACHE/tuning" --out "$OUT/../tuning" $TUNE_ARGS \
+    ${TRIALS[$method]}
+  chosen=$(python -c "import json,sys; print(json.load(open(sys.argv[1]))['chosen'])" \
+    "$OUT/../tuning/$method.json")
+  harness export --checkpoint "$CACHE/tuning/$method/$chosen" \
+    --out "$OUT/../checkpoints/$method-small"
+}
+
 for stage in $STAGES; do
   case $stage in
     demos)
@@ -77,23 +90,19 @@ for stage in $STAGES; do
       done ;;
     oracle)
       for task in $TASKS; do evaluate oracle "$task"; done ;;
+    train)
+      data=$(dataset)
+      for method in $METHODS; do train "$method" "$data"; done ;;
     learned)
       data=$(dataset)
       for method in $METHODS; do
-        # shellcheck disable=SC2086  # the trials are separate arguments
-        timed "tune $method" python benchmarks/tune_small.py --method "$method" \
-          --dataset "$data" --work "$CACHE/tuning" --out "$OUT/../tuning" $TUNE_ARGS \
-          ${TRIALS[$method]}
-        chosen=$(python -c "import json,sys; print(json.load(open(sys.argv[1]))['chosen'])" \
-          "$OUT/../tuning/$method.json")
-        harness export --checkpoint "$CACHE/tuning/$method/$chosen" \
-          --out "$OUT/../checkpoints/$method-small"
+        train "$method" "$data"
         for task in $TASKS; do
           evaluate "$method" "$task" --checkpoint "$OUT/../checkpoints/$method-small"
         done
       done ;;
     *)
-      echo "make_table1: unknown stage $stage; valid stages: demos floors oracle learned" >&2
+      echo "make_table1: unknown stage $stage; valid stages: demos floors oracle train learned" >&2
       exit 2 ;;
   esac
 done
