@@ -1,8 +1,9 @@
 """act() throughput of every learned method, in observations per second, at batch sizes
-1, 2, 4 and 8, two ways: `act_batch`, what evaluation runs (one forward pass per
-observation), and `forward`, one pass over the whole batch. The last column counts the
-actions of one pass over 8 observations that differ from acting on each alone: the
-reason evaluation does not batch its passes (baselines/common/policy.py).
+1, 2, 4 and 8, two ways: `act_batch`, what evaluation runs (one forward pass per 8
+observations, always of 8: baselines/common/policy.py), and `forward`, one pass over
+exactly the batch given. The last column counts the actions of `forward` over 8
+observations that differ from acting on each alone (`act_batch` of one): none, since
+`act_batch` of one is a pass of 8 too.
 
 By default the models are the tiny presets, built untrained. `--checkpoint METHOD=DIR`
 measures a trained model instead (`harness train` writes DIR), and `--dataset DIR`

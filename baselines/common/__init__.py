@@ -18,8 +18,8 @@ Submodules are imported explicitly (`from baselines.common.heatmaps import ...`)
                  itself with (config class, presets, learner module); build, train,
                  save, load and act the same way for all (no torch at import)
     learner      Learner: what a method supplies (model, loss, samples view, act)
-    policy       LearnedPolicy: a trained network's policy, one forward pass per
-                 observation, its save and describe
+    policy       LearnedPolicy: a trained network's policy, one forward pass of one
+                 shape per 8 observations, its save and describe
     readout      the shared read-outs from network outputs to actions and picture maps
     arms         two arms: which arms act when a two-arm model reads out (an idle arm's
                  maps trained towards zero, or the instruction's one-arm suffix)

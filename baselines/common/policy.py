@@ -1,18 +1,19 @@
 """A learned method's policy: one network for every episode of a run, stateless, saved as a
 shared checkpoint (baselines/common/checkpoint.py) under `POLICY_DIR`.
 
-Acting is the method's `Learner.act` (baselines/common/learner.py), which takes a batch;
-`act_batch` hands it one observation at a time. On the CPU a forward pass over several
-observations gives logits that differ in their last bits from one pass per observation:
-whether a matrix multiply or a convolution gives the same bits for a row alone as in a
-batch depends on the shapes and the thread count (docs/architecture.md, "Batching across
-episodes"). The trained maps are smooth, so their best pixel often leads the next by
-less than that noise, and an argmax could flip: results would then depend on `--workers`
-and on which observations happen to wait together, which harness/executors/
-episode_servers.py forbids. So one policy serves every episode (`Method.batched`), and
-each action is the one acting alone gives, bit for bit (tests/baselines/common/
-test_act_batch.py). `forward` is the one pass over a batch; benchmarks/act_throughput.py
-measures what it would gain and how many of its actions differ from acting alone.
+Acting is the method's `Learner.act` (baselines/common/learner.py), one forward pass over
+a batch. On the CPU, whether a matrix multiply or a convolution gives a row the same bits
+depends on the batch's shape (and the thread count), not on what the other rows hold. The
+trained maps are smooth, so their best pixel often leads the next by less than that
+noise, and an argmax could flip: results would then depend on `--workers` and on which
+observations happen to wait together, which harness/executors/episode_servers.py forbids.
+So every pass has one shape: `act_batch` runs one pass per `PASS_BATCH` waiting
+observations, the last pass filled up with copies of its last observation, and acting on
+one observation alone is the same pass. Each action is then the same, bit for bit, in any
+batch (tests/baselines/common/test_act_batch.py; docs/architecture.md, "Batching across
+episodes"). Filling costs little: a pass is milliseconds, an action's physics seconds.
+`forward` is one pass over exactly the observations given; benchmarks/act_throughput.py
+measures both.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from harness.methods.base import Policy
 from harness.types import Action, Observation
 
 POLICY_DIR = "policy"
+PASS_BATCH = 8  # observations per forward pass, always (module docstring)
 
 
 def clear_text_caches(model: torch.nn.Module) -> None:
@@ -68,15 +70,18 @@ class LearnedPolicy(Policy):
         return self.act_batch([observation])[0]
 
     def act_batch(self, observations: list[Observation]) -> list[Action]:
-        """One forward pass per observation (module docstring: why not one per batch)."""
+        """One forward pass per `PASS_BATCH` observations, each of the same shape (module
+        docstring): the actions do not depend on which observations share a pass."""
         actions: list[Action] = []
-        for observation in observations:
-            actions += self.forward([observation])
+        for start in range(0, len(observations), PASS_BATCH):
+            chunk = observations[start:start + PASS_BATCH]
+            filled = chunk + [chunk[-1]] * (PASS_BATCH - len(chunk))
+            actions += self.forward(filled)[:len(chunk)]
         return actions
 
     def forward(self, observations: list[Observation]) -> list[Action]:
-        """The actions of ONE forward pass over `observations`: bit for bit those of
-        acting on each alone only for a batch of one (module docstring). A frozen text
+        """The actions of ONE forward pass over exactly `observations`: bit for bit those
+        of `act_batch` only for a batch of `PASS_BATCH` (module docstring). A frozen text
         tower encodes each new instruction alone first, so its cached output never
         depends on the batch."""
         if not observations:
