@@ -214,6 +214,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_report_parser(sub, DEFAULT_CACHE)
     from harness.compat.softgym.cli import add_parsers as add_softgym_parsers
     add_softgym_parsers(sub)
+    from harness.compat.bifold.cli import add_parser as add_bifold_parser
+    add_bifold_parser(sub)
     return parser
 
 
@@ -600,6 +602,9 @@ def main(argv: list[str] | None = None) -> int:
             elif args.command in ("export-softgym", "import-softgym"):
                 from harness.compat.softgym.cli import run as run_softgym
                 run_softgym(args)
+            elif args.command == "import-bifold":
+                from harness.compat.bifold.cli import run as run_bifold
+                run_bifold(args)
         sys.stdout.flush()
     except KeyboardInterrupt as interrupt:  # Ctrl-C or SIGTERM (harness/interrupts.py)
         stop_children()
