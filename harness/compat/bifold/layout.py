@@ -45,8 +45,8 @@ RENDERS_DIR = "renders"
 ACTION_DIRS = ("sequential_actions", "actions")  # the sequential loader's first
 PARTITIONS = ("train", "test")
 DEPTH_SCALE = 1000.0  # bifold/conf/dataset/bimanual.yaml
-REQUIRED_COLUMNS = tuple(f"{arm}_{part}" for arm in ARM_NAMES
-                         for part in ("start_idx", "grip_from", "grip_to", "end_idx")) + ("text",)
+ARM_COLUMNS = ("start_idx", "grip_from", "grip_to", "end_idx")
+REQUIRED_COLUMNS = (*(f"{arm}_{part}" for arm in ARM_NAMES for part in ARM_COLUMNS), "text")
 # render_view_blenderproc.py composes the camera matrix with this rotation: the recording's
 # y-up world into Blender's (and the harness's) z-up one
 Y_UP_TO_Z_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
@@ -152,9 +152,10 @@ def _row_action(row: dict[str, str], partition: str, where: str) -> OfficialActi
     if len({frame_sequence(m.start_frame) for m in moves if m is not None}) != 1:
         raise BiFoldFormatError(f"{where}: the two arms' frames are of different sequences")
     context = row.get("context")
+    index = row.get("", "") or where  # pandas' index column has an empty header
     return OfficialAction(moves=(moves[0], moves[1]), text=row["text"],
                           context=None if context is None else _context(context, where),
-                          partition=partition, row=f"{partition}.csv row {row.get('', '') or where}")
+                          partition=partition, row=f"{partition}.csv row {index}")
 
 
 def read_actions(path: Path, partition: str) -> list[OfficialAction]:
