@@ -1,6 +1,6 @@
 """A tiny BiFold bimanual dataset in the official layout, written from its description
 (harness/compat/bifold/layout.py's docstring names the official files), for the importer
-tests. Two sequences of a 5 x 5 vertex cloth, 64 px renders from an oblique camera:
+tests. Two sequences of a 5 x 5 vertex cloth, 48 px renders from an oblique camera:
 
     00001_Tshirt_000000    a two-arm step (train), a left-arm step (test partition), a
                            right-arm step (train); the last end frame is rendered
@@ -23,7 +23,7 @@ import numpy as np
 import zarr
 from PIL import Image
 
-SIZE = 64
+SIZE = 48  # not the tiny preset's 64: the tower's resize is on the way
 FOCAL = 0.5 * SIZE / math.tan(math.radians(17.0))
 BACKGROUND = 65535  # the uint16 depth PNG's value off the cloth
 COLUMNS = ["", "left_start_idx", "left_grip_from", "left_grip_to", "left_end_idx",

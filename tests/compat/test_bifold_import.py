@@ -5,6 +5,7 @@ refused in one line when it is not that layout, and trained on by a tiny BiFold.
 from __future__ import annotations
 
 import hashlib
+import json
 import shutil
 from pathlib import Path
 
@@ -139,7 +140,9 @@ def _broken(source: Path, tmp_path: Path, change) -> Path:
      "expected the sequence's 4 x 4 camera matrix"),
     (lambda p: (p / "sequential_actions" / "train.csv").write_text("a,b\n1,2\n"),
      "train.csv is not a BiFold actions CSV: no column left_start_idx"),
-])
+    (lambda p: shutil.rmtree(p / "vr_folding_dataset.zarr" / "Trousers"),
+     "cloth_verts is not readable; expected the frame's (N, 3) cloth vertices"),
+], ids=["no-root", "no-zarr", "no-actions", "no-render", "no-camera", "bad-csv", "no-mesh"])
 def test_a_source_not_in_the_official_layout_is_one_line(source, tmp_path, capsys, change,
                                                         expected):
     broken = _broken(source, tmp_path, change)
@@ -161,5 +164,7 @@ def test_a_tiny_bifold_trains_one_epoch_on_it(imported, tmp_path):
     assert main(["train", "--method", "bifold", "--method-preset", "tiny", "--dataset",
                  str(imported.path), "--out", str(out), "--device", "cpu",
                  "--no-progress"]) == 0
+    training = json.loads((out / "training.json").read_text())
+    assert training["dataset_parameters"]["source"] == "bifold"
     policy = get_method("bifold").load(out)
     assert policy.config["arms"] == "both"  # the left arm moves, so the two-arm heads

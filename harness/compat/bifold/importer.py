@@ -221,11 +221,10 @@ def import_bifold(source: str | os.PathLike, out: str | os.PathLike, *,
     parameters = {"source": SOURCE, "task": SOURCE, "partition": partition,
                   "actions": directory, "depth_scale": depth_scale, "episodes": len(chosen),
                   "csv_sha256": digests}
-    bar = tqdm(chosen, desc=f"BiFold {partition} sequences", unit="seq",
-               disable=not progress_enabled())
-    with DatasetWriter(out, parameters, software_versions(), overwrite=overwrite) as writer:
+    with tqdm(chosen, desc=f"BiFold {partition} sequences", unit="seq",
+              disable=not progress_enabled()) as bar, \
+            DatasetWriter(out, parameters, software_versions(), overwrite=overwrite) as writer:
         for seed, sequence in enumerate(bar):
             writer.add_episode(build_episode(renders, meshes, sequence, sequences[sequence],
                                              partition, seed))
-    bar.close()
     return Path(out)

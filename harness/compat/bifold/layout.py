@@ -87,7 +87,7 @@ class OfficialAction:
 
     @property
     def end_frame(self) -> str:
-        """The frame after the action: the later arm's end, the left on a tie
+        """The frame after the action: the later arm's end, the right on a tie
         (`get_last_frame_from_action`)."""
         ends = [m.end_frame for m in self.moves if m is not None]
         return max(reversed(ends), key=frame_index)
