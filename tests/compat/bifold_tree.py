@@ -23,6 +23,7 @@ import numpy as np
 import zarr
 from PIL import Image
 
+ZARR_MAJOR = int(zarr.__version__.split(".")[0])
 SIZE = 48  # not the tiny preset's 64: the tower's resize is on the way
 FOCAL = 0.5 * SIZE / math.tan(math.radians(17.0))
 BACKGROUND = 65535  # the uint16 depth PNG's value off the cloth
@@ -196,10 +197,19 @@ def write_tree(root: Path) -> Path:
             rgb, depth = render(sequence, name(sequence, sample))
             Image.fromarray(rgb).save(renders / "colors" / f"{name(sequence, sample)}.png")
             Image.fromarray(depth).save(renders / "depth" / f"{name(sequence, sample)}.png")
-        group = zarr.open_group(str(root / "vr_folding_dataset.zarr" / category), mode="w",
-                                zarr_format=2)
-        samples = group.create_group("samples")
+        samples = _v2_group(root / "vr_folding_dataset.zarr" / category).create_group("samples")
         for frame in frames_of(sequence):
             mesh = samples.create_group(frame).create_group("mesh")
-            mesh.create_array("cloth_verts", data=vertices(frame).astype(np.float32))
+            data = vertices(frame).astype(np.float32)
+            if ZARR_MAJOR >= 3:
+                mesh.create_array("cloth_verts", data=data)
+            else:
+                mesh.create_dataset("cloth_verts", data=data)
     return root
+
+
+def _v2_group(path: Path):
+    """A new zarr group in format v2, the VR-Folding store's, with zarr 3 or zarr 2."""
+    if ZARR_MAJOR >= 3:
+        return zarr.open_group(str(path), mode="w", zarr_format=2)
+    return zarr.open_group(str(path), mode="w")
