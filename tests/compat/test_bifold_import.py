@@ -121,6 +121,11 @@ def test_the_command_imports(source, tmp_path, capsys):
                  "--max-episodes", "1"]) == 0
     assert "1 episodes, 2 demonstration steps of 3; arms left, right" in capsys.readouterr().out
     assert len(DemoDataset(out)) == 1
+    assert main(["import-bifold", str(source), "--out", str(out), "--no-progress"]) == 2
+    assert "already exists; remove it or pass --overwrite" in capsys.readouterr().err
+    assert main(["import-bifold", str(source), "--out", str(out), "--no-progress",
+                 "--overwrite"]) == 0
+    assert len(DemoDataset(out)) == 2
 
 
 def _broken(source: Path, tmp_path: Path, change) -> Path:

@@ -41,6 +41,8 @@ def run(args: argparse.Namespace) -> None:
     from harness.compat.bifold.importer import import_bifold
     from harness.data import DemoDataset
 
+    if args.out.exists() and not args.overwrite:
+        raise ValueError(f"--out {args.out} already exists; remove it or pass --overwrite")
     path = import_bifold(args.source, args.out, partition=args.partition,
                          actions=args.actions, depth_scale=args.depth_scale,
                          max_episodes=args.max_episodes, overwrite=args.overwrite)
