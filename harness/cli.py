@@ -200,8 +200,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="add the paper's numbers (SoftGym) in columns labelled published")
     table.add_argument("--ci", nargs="?", const="bootstrap", default=None,
                        help="95%% intervals: bootstrap (over episodes; the default) or wilson")
-    table.add_argument("--compare", nargs=2, metavar=("A", "B"), default=None,
-                       help="rows of A - B with a paired bootstrap interval over episodes")
+    table.add_argument("--compare", nargs=2, metavar=("A", "B"), action="append",
+                       default=None,
+                       help="rows of A - B with a paired bootstrap interval over episodes; "
+                            "repeatable; A = all: every learned method but B")
     table.add_argument("--floors", action="store_true",
                        help="show the noop and random rows even without their runs (as ?); "
                             "with runs they always show")

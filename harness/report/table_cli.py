@@ -45,7 +45,7 @@ def table_text(args: argparse.Namespace) -> str:
     validate_layout(args.layout)
     if args.ci is not None:
         validate_interval(args.ci)
-    compare = tuple(args.compare) if args.compare else None
+    compare = tuple(tuple(pair) for pair in args.compare) if args.compare else None
     cells, dropped = load_cells_and_dropped(
         _inputs(list(args.paths)), args.rate,
         with_outcomes=args.ci == "bootstrap" or compare is not None, pick=args.pick)

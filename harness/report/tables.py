@@ -107,6 +107,27 @@ RATE_CAPTIONS = {
 }
 
 
+COMPARE_ALL = "all"
+
+
+def compare_pairs(options: TableOptions, cells: list[MeasuredCell],
+                  methods: list[str]) -> list[tuple[str, str]]:
+    """The (A, B) pairs of `--compare`, `all` spelled out in row order; a method with no
+    run is a one-line ValueError."""
+    have = {c.method for c in cells}
+    learned = [m for m in methods if any(c.learned for c in cells if c.method == m)]
+    pairs: list[tuple[str, str]] = []
+    for a, b in options.compare or ():
+        for name in ((b,) if a == COMPARE_ALL else (a, b)):
+            if name not in have:
+                raise ValueError(f"--compare: no run of method {name!r}; methods with runs: "
+                                 f"{', '.join(sorted(have)) or 'none'}")
+        for first in ([m for m in learned if m != b] if a == COMPARE_ALL else [a]):
+            if (first, b) not in pairs:
+                pairs.append((first, b))
+    return pairs
+
+
 def validate_layout(layout: str) -> str:
     if layout not in LAYOUTS:
         raise ValueError(f"unknown layout {layout!r}; valid layouts: {', '.join(LAYOUTS)}")
@@ -124,7 +145,8 @@ class TableOptions:
     # footnotes of runs left out for a newer run of the same cell (table_data.dropped_notes)
     dropped: tuple[str, ...] = ()
     published: dict | None = None  # the contents of published-results.json
-    compare: tuple[str, str] | None = None
+    # (A, B) pairs, each a row of A - B per split; A = COMPARE_ALL: every learned method but B
+    compare: tuple[tuple[str, str], ...] | None = None
     # (method, task, split) the summaries mark not applicable (table_data.load_not_applicable)
     not_applicable: frozenset[tuple[str, str, str]] = frozenset()
 
@@ -366,11 +388,7 @@ def results_table(cells: list[MeasuredCell], options: TableOptions) -> Table:
     learned = any(c.learned for c in cells)
     columns = _columns(cells, options)
     methods = _methods(cells, options)
-    if options.compare is not None:
-        for name in options.compare:
-            if name not in {c.method for c in cells}:
-                raise ValueError(f"--compare: no run of method {name!r}; methods with runs: "
-                                 f"{', '.join(sorted({c.method for c in cells})) or 'none'}")
+    pairs = compare_pairs(options, cells, methods)
     context = _Context()
     groups = []
     for split in SPLIT_ORDER:
@@ -392,11 +410,10 @@ def results_table(cells: list[MeasuredCell], options: TableOptions) -> Table:
             first_reference = reference and bool(rows) and all(r.ranked for r in rows)
             rows.append(Row(row_title(method, cells), tuple(row_cells),
                             ranked=not reference, rule_above=first_reference))
-        if options.compare is not None:
-            a, b = options.compare
+        for number, (a, b) in enumerate(pairs):
             rows.append(Row(f"{a} - {b} (paired)", tuple(
-                _compare_cell(index, options.compare, split, column, options.layout)
-                for column in columns), ranked=False, rule_above=True))
+                _compare_cell(index, (a, b), split, column, options.layout)
+                for column in columns), ranked=False, rule_above=number == 0))
         groups.append(RowGroup(SPLIT_GROUP_TITLES[split], tuple(rows)))
     # warnings take the letters after the provenance ones, which keep theirs (none are
     # shown when one footnote gives the provenance of every cell)
@@ -406,7 +423,7 @@ def results_table(cells: list[MeasuredCell], options: TableOptions) -> Table:
                   stub="Method / Task" + (" / demos" if options.layout == "table1" else ""),
                   columns=tuple(Column(_column_path(c, options, learned)) for c in columns),
                   groups=keyed,
-                  footnotes=_footnotes(context, options, warned),
+                  footnotes=_footnotes(context, options, warned, pairs),
                   label="tab:" + options.layout)
     if len(context.provenances) == 1:  # one footnote says it for every cell
         table = _without_markers(table)
@@ -450,8 +467,8 @@ def _without_markers(table: Table) -> Table:
     return replace(table, groups=groups)
 
 
-def _footnotes(context: _Context, options: TableOptions, warned: dict[str, str]
-               ) -> tuple[str, ...]:
+def _footnotes(context: _Context, options: TableOptions, warned: dict[str, str],
+               pairs: list[tuple[str, str]]) -> tuple[str, ...]:
     notes = [f"{MISSING_TEXT}: no run found (missing, not zero); {NOT_APPLICABLE_TEXT}: the "
              "method does not apply."]
     if len(context.provenances) == 1:
@@ -460,10 +477,10 @@ def _footnotes(context: _Context, options: TableOptions, warned: dict[str, str]
         notes += [f"{marker}: {text}." for text, marker in context.provenances.items()]
     notes += [f"{key}: {text}; not ranked." for text, key in warned.items()]
     notes += [f"{note}." for note in options.dropped]
-    if options.compare is not None:
-        a, b = options.compare
+    if pairs:
         paired = CAPTIONS["bootstrap"].replace("over episodes", "over episode pairs")
-        notes.append(f"{a} - {b}: difference in points over the episodes both were scored "
+        names = "; ".join(f"{a} - {b}" for a, b in pairs)
+        notes.append(f"{names}: difference in points over the episodes both were scored "
                      f"on, with {paired}.")
     notes += [f"No interval: {note}." for note in sorted(context.interval_notes)]
     return tuple(notes)

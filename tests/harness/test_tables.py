@@ -328,6 +328,24 @@ def test_compare_is_paired_over_shared_episodes(tmp_path: Path, capsys) -> None:
     assert "no run of method 'clip'" in capsys.readouterr().err
 
 
+def test_compare_all_gives_every_learned_method_against_one(tmp_path: Path, capsys) -> None:
+    _run(tmp_path, "bifold", "corner", {"si": _episodes(9, 10)}, demos=100)
+    _run(tmp_path, "deng", "corner", {"si": _episodes(4, 10)}, demos=100)
+    _run(tmp_path, "cliport", "corner", {"si": _episodes(6, 10)}, demos=100)
+    _run(tmp_path, "noop", "corner", {"si": _episodes(1, 10)})
+    si = {row[0]: row[1:] for row in _rows(_table(
+        capsys, str(tmp_path), "--compare", "all", "bifold"))["Seen instructions"]}
+    differences = [title for title in si if title.endswith("(paired)")]
+    assert differences == ["cliport - bifold (paired)", "deng - bifold (paired)"]
+    assert si["deng - bifold (paired)"][0].startswith("-50.0 [")
+    both = {row[0] for row in _rows(_table(
+        capsys, str(tmp_path), "--compare", "deng", "bifold", "--compare", "noop",
+        "bifold"))["Seen instructions"]}
+    assert {"deng - bifold (paired)", "noop - bifold (paired)"} <= both
+    assert main(["table", str(tmp_path), "--compare", "all", "clip"]) == 2
+    assert "no run of method 'clip'" in capsys.readouterr().err
+
+
 def test_published_columns_are_labelled(tmp_path: Path, capsys, monkeypatch) -> None:
     _run(tmp_path, "deng", "corner", {"si": _episodes(9, 10)}, demos=100)
     monkeypatch.chdir(REPO)
