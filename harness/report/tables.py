@@ -225,6 +225,18 @@ def _measured_cell(index: dict, method: str, split: str, column: _Column,
     return index.get((method, column.task, split, demos, True))
 
 
+#: The rate each published Table I row fits. The BiFold paper copied its baseline rows
+#: (Deng et al., CLIPort, Foldsformer) from Deng et al., who may aggregate otherwise than
+#: BiFold's evaluator: their Half ut 0.0 and Deng's Corner ut 36 lie below our every-step
+#: noop floor (33.3 and 60), which only a rate over the method's own steps allows. That is
+#: our inference, not the papers' statement (README.md, "Results: Table I").
+PUBLISHED_RATE_FITS = {"deng": "method_step_success_rate",
+                       "cliport": "method_step_success_rate",
+                       "foldsformer": "method_step_success_rate"}
+OTHER_RATE_FLAG = ("published row that fits {fit} better than this table's rate (our "
+                   "inference: it lies below the every-step noop floor somewhere)")
+
+
 def _published_cell(options: TableOptions, method: str, split: str, column: _Column) -> Cell:
     table = (options.published or {}).get(PUBLISHED_KEYS[options.layout], {})
     if not any(method in (table.get(s) or {}) for s in PUBLISHED_SPLITS.values()):
@@ -237,6 +249,10 @@ def _published_cell(options: TableOptions, method: str, split: str, column: _Col
         value = value.get(str(column.demos))
     if value is None:
         return Cell(state=MISSING)
+    fit = PUBLISHED_RATE_FITS.get(method, DEFAULT_RATE)
+    if options.layout == "table1" and options.rate != fit:
+        return Cell(value=float(value), note="published-results.json (SoftGym)",
+                    flags=(Flag("", OTHER_RATE_FLAG.format(fit=fit)),), ranked=False)
     return Cell(value=float(value), note="published-results.json (SoftGym)")
 
 

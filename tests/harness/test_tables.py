@@ -357,10 +357,19 @@ def test_published_columns_are_labelled(tmp_path: Path, capsys, monkeypatch) -> 
     columns = [c.strip() for c in header.strip("|").split("|")]
     published = columns.index("published (BiFold paper, SoftGym) Triangle 1000")
     si = {row[0]: row for row in groups["Seen instructions"]}
-    assert si["Deng et al."][published] == "<ins>92.0</ins>"  # the paper's own emphasis
+    # the baseline rows fit the method-step rate (tables.PUBLISHED_RATE_FITS): marked and
+    # not ranked beside BiFold's evaluator's rate, ranked in the method-step table
+    assert re.fullmatch(r"92\.0<sup>[a-z]</sup>", si["Deng et al."][published])
+    assert "fits method_step_success_rate better" in text
+    assert si["BiFold"][published] == "<ins>91.0</ins>"  # among the rows that fit
     assert si["BiFold"][1] == "?"  # a paper method we did not run: missing here
     usi = {row[0]: row for row in groups["Unseen instructions"]}
     assert usi["Foldsformer"][published] == "--"
+    steps = _table(capsys, str(tmp_path), "--published", "--rate", "method_step_success_rate")
+    si = {row[0]: row for row in _rows(steps)["Seen instructions"]}
+    assert si["Deng et al."][published] == "**92.0**"  # best of the rows that fit
+    assert re.fullmatch(r"91\.0<sup>[a-z]</sup>", si["BiFold"][published])
+    assert "fits success_rate better" in steps
 
 
 def test_table4_layout(tmp_path: Path, capsys, monkeypatch) -> None:
