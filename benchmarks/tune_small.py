@@ -70,7 +70,9 @@ def _trial(method: str, name: str, overrides: dict, dataset: Path, work: Path,
           "--json", str(heldout_file)])
     heldout = json.loads(heldout_file.read_text())
     timing = json.loads((checkpoint / "training_timing.json").read_text())
-    return {"name": name, "overrides": overrides, "checkpoint": str(checkpoint),
+    # relative to --work, so that the committed record names no machine's directory
+    return {"name": name, "overrides": overrides,
+            "checkpoint": str(checkpoint.relative_to(work)),
             "train_minutes": round(timing["train_seconds"] / 60, 1),
             "heldout": heldout["tasks"], "heldout_episodes": heldout["episodes"],
             "score": score(heldout)}
