@@ -28,7 +28,7 @@ import os
 import shutil
 from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
 import torch
 from safetensors.torch import load_file, load_model, save_file
@@ -54,8 +54,22 @@ from harness.util.atomic_files import (
     temporary_directory,
 )
 
-if TYPE_CHECKING:
-    from baselines.common.learned import LearnedMethod
+
+class ReleasableMethod(Protocol):
+    """What a release needs of baselines/common/learned.py's `LearnedMethod`, named here
+    so that this module does not import the one that imports it."""
+
+    name: str
+
+    def from_checkpoint(self, stored: dict[str, Any]) -> tuple[Any, int]: ...
+
+    def new_model(self, config: Any, context_frames: int, seed: int,
+                  loading: bool = False) -> torch.nn.Module: ...
+
+    def _policy(self, model: Any, config: Any, context_frames: int,
+                stored: dict[str, Any] | None = None, data_digest: str = "",
+                epoch: int = 0) -> LearnedPolicy: ...
+
 
 # the seeds of the two builds a left-out tensor must match: a tensor drawn at random
 # matches at most one of them
@@ -81,7 +95,7 @@ def tensors_digest(tensors: Mapping[str, torch.Tensor]) -> str:
     return digest.hexdigest()
 
 
-def rebuilt_names(method: LearnedMethod, stored_config: dict,
+def rebuilt_names(method: ReleasableMethod, stored_config: dict,
                   trained: Mapping[str, torch.Tensor]) -> list[str]:
     """The names of `trained` whose bytes the config rebuilds (module docstring)."""
     config, frames = method.from_checkpoint(stored_config)
@@ -91,7 +105,7 @@ def rebuilt_names(method: LearnedMethod, stored_config: dict,
                   if all(name in build and same_bytes(tensor, build[name]) for build in builds))
 
 
-def export_release(method: LearnedMethod, checkpoint: Path, out: Path) -> Path:
+def export_release(method: ReleasableMethod, checkpoint: Path, out: Path) -> Path:
     """Write the release of the training directory `checkpoint` to `out` (replacing a
     release there) and return it (module docstring)."""
     policy = checkpoint / POLICY_DIR
@@ -132,7 +146,7 @@ def export_release(method: LearnedMethod, checkpoint: Path, out: Path) -> Path:
     return out
 
 
-def _check_round_trip(method: LearnedMethod, written: Path,
+def _check_round_trip(method: ReleasableMethod, written: Path,
                       trained: Mapping[str, torch.Tensor], out: Path) -> None:
     """The release in `written`, loaded, holds every trained tensor's bytes."""
     state = load_release(method, written).model.state_dict()
@@ -147,7 +161,7 @@ def _names(names: list[str]) -> str:
     return shown + (f" and {len(names) - 3} more" if len(names) > 3 else "")
 
 
-def load_release(method: LearnedMethod, directory: str | Path) -> LearnedPolicy:
+def load_release(method: ReleasableMethod, directory: str | Path) -> LearnedPolicy:
     """The policy of the release at `directory` (module docstring), bit for bit the one
     `LearnedMethod.load` gives from the training directory it was exported from."""
     path = Path(directory)
