@@ -15,6 +15,7 @@ from torch import nn
 from torch.utils.data import Dataset
 
 from baselines.common.data import DemoTorchDataset
+from baselines.common.image_metrics import Prediction
 from baselines.common.official_weights import OfficialNames
 from baselines.common.readout import Maps
 from baselines.common.trainer import LossFn
@@ -24,6 +25,8 @@ C = TypeVar("C")  # the method's config dataclass (a TrainingOptions)
 
 # (model, config, observations) -> (one action per observation, the last one's maps)
 Act = Callable[[Any, Any, Sequence[Observation]], tuple[list[Action], Callable[[], Maps]]]
+# (model, config, observations) -> per observation, every arm's maps and read-out
+Predict = Callable[[Any, Any, Sequence[Observation]], list[Prediction]]
 
 
 @dataclass(frozen=True)
@@ -49,6 +52,9 @@ class Learner(Generic[C]):
     two_arms(config): the config to train with on a dataset whose steps move the left
     arm too (the bimanual tasks, docs/bimanual.md): the method's two-arm heads; None
     where the method acts with one arm only, and such a dataset is refused.
+    predict(model, config, observations): like `act`, but every arm's maps and read-out
+    pixels (baselines/common/image_metrics.py), for the paper's image metrics
+    (benchmarks/image_metrics.py); None where the method gives no maps to score.
     """
 
     name: str
@@ -59,3 +65,4 @@ class Learner(Generic[C]):
     reads_rgb: bool = True
     official: Callable[[C, nn.Module], OfficialNames] | None = None
     two_arms: Callable[[C], C] | None = None
+    predict: Predict | None = None

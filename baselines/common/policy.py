@@ -25,6 +25,7 @@ from typing import Any
 import torch
 
 from baselines.common.checkpoint import save_checkpoint
+from baselines.common.image_metrics import Prediction
 from baselines.common.learner import Learner
 from baselines.common.readout import Maps
 from baselines.common.text import TextEncoder
@@ -98,6 +99,24 @@ class LearnedPolicy(Policy):
         """The pick and place maps of the last observation acted on (harness/methods/
         base.py's picture hook; `harness render --heatmaps`)."""
         return None if self._last is None else self._last()
+
+    def predictions(self, observations: list[Observation]) -> list[Prediction]:
+        """Every arm's maps and read-out for each observation, one forward pass each (as
+        `act_batch`), for the image metrics (baselines/common/image_metrics.py);
+        ValueError (one line) for a method that gives none (`Learner.predict`)."""
+        if self.learner.predict is None:
+            raise ValueError(f"method {self.learner.name!r} gives no maps to score "
+                             "(its Learner has no predict); methods that do: bifold, "
+                             "bifold_no_context, deng")
+        predictions: list[Prediction] = []
+        with torch.no_grad():
+            for observation in observations:
+                for module in self.model.modules():
+                    if isinstance(module, TextEncoder):
+                        module.remember([observation.instruction])
+                predictions += self.learner.predict(self.model, self.typed_config,
+                                                    [observation])
+        return predictions
 
     def save(self, directory: str | Path) -> None:
         save_checkpoint(Path(directory) / POLICY_DIR, self.config, self.model,

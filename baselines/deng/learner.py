@@ -15,6 +15,7 @@ import torch
 
 from baselines.common.arms import acting_rows, picture_arm, two_arm_actions
 from baselines.common.heatmaps import argmax_pixels, pixel_softmax
+from baselines.common.image_metrics import ArmPrediction, HeadMap, Prediction
 from baselines.common.learner import Learner
 from baselines.common.readout import LEFT, RIGHT, Maps
 from baselines.deng.config import DengConfig, two_arm_config
@@ -47,25 +48,28 @@ def picture_maps(config: DengConfig, observation: Observation, points: np.ndarra
     return {"pick": pick_map, "place": place_map.numpy()}
 
 
-def act(model: DengModel, config: DengConfig, observations: Sequence[Observation]):
+def forward(model: DengModel, config: DengConfig, observations: Sequence[Observation]
+            ) -> tuple[list, torch.Tensor, torch.Tensor]:
+    """(graph inputs per observation, pick logits (B, arms, N), place logits (B, arms, H,
+    W)) of one forward pass, on the CPU."""
     graphs = [graph_inputs(o.depth, o.mask, o.camera, config) for o in observations]
     depth, points, valid = (torch.from_numpy(np.stack(part)) for part in zip(*graphs, strict=True))
     device = next(model.parameters()).device
     pick, place = model(depth.to(device), points.to(device), valid.to(device),
                         [o.instruction for o in observations])
+    return graphs, pick.float().cpu(), place.float().cpu()
+
+
+def act(model: DengModel, config: DengConfig, observations: Sequence[Observation]):
+    graphs, pick, place = forward(model, config, observations)
     if config.arms == 2:
-        return two_arm_act(config, observations, graphs, pick.float().cpu(),
-                           place.float().cpu())
-    pick, place = pick[:, 0].float().cpu(), place[:, 0].float().cpu()
+        return two_arm_act(config, observations, graphs, pick, place)
+    pick, place = pick[:, 0], place[:, 0]
     targets = argmax_pixels(place)
     actions = []
     for i, observation in enumerate(observations):
-        node = int(torch.argmax(pick[i]))
-        uv = points_to_pixels(graphs[i][1][node], observation.camera)
-        if config.pick_snap == "mask":
-            uv = snap_to_mask(uv, observation.mask)
-        actions.append(Action.single((float(uv[0]), float(uv[1])),
-                                     tuple(map(float, targets[i]))))
+        uv = pick_pixel(config, observation, graphs[i][1], int(torch.argmax(pick[i])))
+        actions.append(Action.single(uv, tuple(map(float, targets[i]))))
     last = len(observations) - 1
     return actions, lambda: picture_maps(config, observations[last], graphs[last][1],
                                          graphs[last][2], pick[last], place[last])
@@ -81,11 +85,13 @@ def pick_pixel(config: DengConfig, observation: Observation, points: np.ndarray,
     return float(uv[0]), float(uv[1])
 
 
-def two_arm_act(config: DengConfig, observations: Sequence[Observation], graphs: list,
-                pick: torch.Tensor, place: torch.Tensor):
-    """Actions from (B, 2, N) pick logits and (B, 2, H, W) place logits, per arm (left,
-    right): the most likely point and the place argmax; the acting arms by `idle_maps`
-    (the official confidence: the chosen point's sigmoid, baselines/common/arms.py)."""
+def two_arm_readout(config: DengConfig, observations: Sequence[Observation], graphs: list,
+                    pick: torch.Tensor, place: torch.Tensor
+                    ) -> tuple[np.ndarray, torch.Tensor, torch.Tensor]:
+    """(picks, places) (B, 2, 2) per arm (left, right) and (B, 2) acting arms from (B, 2,
+    N) pick logits and (B, 2, H, W) place logits: the most likely point and the place
+    argmax; the acting arms by `idle_maps` (the official confidence: the chosen point's
+    sigmoid, baselines/common/arms.py)."""
     nodes = pick.argmax(-1)  # (B, 2)
     confidence = torch.sigmoid(pick.gather(-1, nodes[..., None])[..., 0])
     acting = acting_rows(config.idle_maps, confidence, config.arm_threshold,
@@ -93,6 +99,14 @@ def two_arm_act(config: DengConfig, observations: Sequence[Observation], graphs:
     picks = np.array([[pick_pixel(config, o, graphs[i][1], int(nodes[i, arm]))
                        for arm in (LEFT, RIGHT)] for i, o in enumerate(observations)])
     places = torch.stack([argmax_pixels(place[:, arm]) for arm in (LEFT, RIGHT)], 1)
+    return picks, places, acting
+
+
+def two_arm_act(config: DengConfig, observations: Sequence[Observation], graphs: list,
+                pick: torch.Tensor, place: torch.Tensor):
+    """Actions from two-arm logits (`two_arm_readout`); the picture hook shows an acting
+    arm's maps."""
+    picks, places, acting = two_arm_readout(config, observations, graphs, pick, place)
     last = len(observations) - 1
     shown = picture_arm(acting[last])
     return two_arm_actions(picks, places, acting), lambda: picture_maps(
@@ -100,6 +114,42 @@ def two_arm_act(config: DengConfig, observations: Sequence[Observation], graphs:
         place[last, shown])
 
 
+ARM_ROWS = {"left": LEFT, "right": RIGHT}
+
+
+def predict(model: DengModel, config: DengConfig, observations: Sequence[Observation]
+            ) -> list[Prediction]:
+    """Every arm's scores and read-out, for the image metrics (baselines/common/
+    image_metrics.py): the pick scored over the sampled points (the paper's "point
+    cloud-based point selection", its pixels the candidates), the place over pixels; the
+    same read-out as `act`."""
+    graphs, pick, place = forward(model, config, observations)
+    if config.arms == 2:
+        picks, places, acting = two_arm_readout(config, observations, graphs, pick, place)
+        heads = (("left", LEFT), ("right", RIGHT))  # head index = arm row
+    else:  # one head, the right arm's
+        picks = np.array([[(0.0, 0.0), pick_pixel(config, o, graphs[i][1],
+                                                  int(torch.argmax(pick[i, 0])))]
+                          for i, o in enumerate(observations)])
+        places = torch.stack([torch.zeros(len(observations), 2), argmax_pixels(place[:, 0])], 1)
+        acting = torch.tensor([[False, True]] * len(observations))
+        heads = (("right", 0),)
+    predictions = []
+    for i, observation in enumerate(observations):
+        points, valid = graphs[i][1], graphs[i][2]
+        candidates = points_to_pixels(points[valid], observation.camera)
+        prediction = {}
+        for name, head in heads:
+            arm = ARM_ROWS[name]
+            prediction[name] = ArmPrediction(
+                bool(acting[i, arm]),
+                HeadMap(tuple(map(float, picks[i, arm])),
+                        pick[i, head].numpy()[valid], candidates),
+                HeadMap(tuple(map(float, places[i, arm])), place[i, head].numpy()))
+        predictions.append(prediction)
+    return predictions
+
+
 LEARNER = Learner(name="deng", model=build_model, loss=loss_function, act=act,
                   samples=DengSamples, reads_rgb=False, official=official_names,
-                  two_arms=two_arm_config)
+                  two_arms=two_arm_config, predict=predict)
