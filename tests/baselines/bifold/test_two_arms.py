@@ -121,3 +121,42 @@ def test_the_trainer_switch_and_the_one_arm_default():
     assert set(two.state_dict()) - set(shared) == {
         k for k in two.state_dict() if k.startswith(("left_pick.", "left_place."))}
     assert all(torch.equal(shared[k], two.state_dict()[k]) for k in shared)
+
+
+class WithDevice(torch.nn.Module):
+    """Given logits, and one parameter to say where the model lives."""
+
+    def __init__(self, logits):
+        super().__init__()
+        self.logits = logits
+        self.context_frames = 0
+        self.where = torch.nn.Parameter(torch.zeros(1))
+
+    def forward(self, rgb, instructions, context_rgb=None, context_valid=None):
+        return self.logits
+
+
+@pytest.mark.parametrize("arms", ["both", "right"])
+def test_the_image_metrics_read_out_every_arm_as_acting_does(bf, arms):
+    """`predict` (baselines/common/image_metrics.py's input) gives each arm the pixels and
+    the acting flag `act` gives, and the maps behind them, an idle arm's included."""
+    from baselines.bifold.learner import act, predict
+
+    config = bf.tiny(arms=arms)
+    obs = [bf.observation("Fold the left sleeve inward only using the left arm.", context=0)]
+    logits = torch.full((1, 4 if arms == "both" else 2, bf.IMAGE, bf.IMAGE), -10.0)
+    logits[0, -2, 120, 120] = 0.0  # the right pick, the only confident one
+    logits[0, -1, 50, 60] = 2.0
+    if arms == "both":
+        logits[0, 0, 70, 80] = -8.0  # the left arm's pick: below the 0.01 threshold
+    model = WithDevice(logits)
+    (action,), _ = act(model, config, obs)
+    (prediction,) = predict(model, config, obs)
+    assert set(prediction) == ({"left", "right"} if arms == "both" else {"right"})
+    assert {a for a, p in prediction.items() if p.acting} == set(action.arms())
+    right = prediction["right"]
+    assert (right.pick.pixel, right.place.pixel) == (action.right.pick, action.right.place)
+    assert right.pick.scores.shape == (bf.IMAGE, bf.IMAGE)
+    assert right.pick.scores[120, 120] == right.pick.scores.max()
+    if arms == "both":
+        assert prediction["left"].pick.pixel == (80.5, 70.5)

@@ -63,6 +63,28 @@ def test_a_tiny_run_on_a_bimanual_task_trains_and_acts_with_two_arms(
             u, v = pp.pick
             assert obs.mask[int(v), int(u)]
 
+    # the paper's Table II image metrics of the checkpoint, every arm's two maps
+    image = tmp_path / "image_metrics.json"
+    assert _image_metrics(out / "checkpoint", "--split", "train", "--out", str(image)) == 0
+    result = json.loads(image.read_text())
+    assert result["method"] == method and result["steps"] == len(samples)
+    assert set(result["keys"]) == {"left_pick", "left_place", "right_pick", "right_place"}
+    assert result["metrics"]["keypoints"] == 4 * len(samples)
+    assert all(0.0 <= result["metrics"][k] <= 100.0
+               for k in ("ap_5", "ap_10", "ap_20", "ap_50", "quantile"))
+    assert result["metrics"]["ap_5"] <= result["metrics"]["ap_50"]
+
+
+def _image_metrics(checkpoint: Path, *args: str) -> int:
+    """benchmarks/image_metrics.py's `main`, which its `__main__` block exits with."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[3] / "benchmarks" / "image_metrics.py"
+    spec = importlib.util.spec_from_file_location("image_metrics", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.main([str(checkpoint), *args])
+
 
 def test_a_one_arm_dataset_keeps_the_one_arm_config(tmp_path):
     """`for_data` reads only the datasets' arm flags: a right-arm dataset leaves the config

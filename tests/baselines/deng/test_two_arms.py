@@ -112,3 +112,36 @@ def test_the_one_arm_default_and_the_switch():
     assert {"idle_maps", "arm_threshold"} <= set(DengConfig.later_options)
     small = two_arm_config(PRESETS["small"])
     assert (small.arms, small.idle_maps) == (2, "ignored")  # the recipe's cross-entropies
+
+
+class WithDevice(Fixed):
+    """Given outputs, and one parameter to say where the model lives."""
+
+    def __init__(self, pick, place, config):
+        super().__init__(pick, place, config)
+        self.where = torch.nn.Parameter(torch.zeros(1))
+
+
+def test_the_image_metrics_read_out_every_arm_as_acting_does(dg):
+    """`predict` (baselines/common/image_metrics.py's input): each arm's pixels and acting
+    flag as `act` gives them, the pick scored over the valid sampled points with their
+    pixels as candidates, the place over pixels."""
+    from baselines.deng.data import graph_inputs
+    from baselines.deng.learner import act, predict
+
+    config = two_arm_config(TINY)
+    depth, mask = dg.square_cloth(100)
+    obs = [dg.observation(depth, mask, "Fold it only using the right arm.")]
+    (_, points, valid) = graph_inputs(obs[0].depth, obs[0].mask, obs[0].camera, config)
+    pick = torch.full((1, 2, len(points)), -10.0)
+    pick[0, 1, 5] = 2.0
+    place = torch.zeros(1, 2, 224, 224)
+    place[0, :, 30, 40] = 1.0
+    model = WithDevice(pick, place, config)
+    (action,), _ = act(model, config, obs)
+    (prediction,) = predict(model, config, obs)
+    assert {a for a, p in prediction.items() if p.acting} == set(action.arms()) == {"right"}
+    right = prediction["right"]
+    assert (right.pick.pixel, right.place.pixel) == (action.right.pick, action.right.place)
+    assert right.pick.scores.shape == (int(valid.sum()),) == (len(right.pick.candidates_px),)
+    assert right.place.scores.shape == (224, 224)
