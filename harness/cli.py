@@ -189,7 +189,7 @@ def build_parser() -> argparse.ArgumentParser:
     _device(run)
     _executor_options(run)
 
-    table = sub.add_parser("table", help="results as the paper's Table I (or IV): LaTeX, "
+    table = sub.add_parser("table", help="results as the paper's Table I (or II-IV): LaTeX, "
                                          "Markdown, CSV")
     table.add_argument("paths", nargs="*", type=Path,
                        help="summary.json files or directories (default: results/)")
@@ -210,7 +210,9 @@ def build_parser() -> argparse.ArgumentParser:
     table.add_argument("--pick", default="newest",
                        help="two runs for one cell: newest (default; the footnotes name the "
                             "run left out) or error")
-    table.add_argument("--layout", default="table1", help="table1 (default) or table4")
+    table.add_argument("--layout", default="table1",
+                       help="table1 (default) or table4; table3 (bimanual runs) or table2 "
+                            "(image_metrics.json of benchmarks/image_metrics.py)")
     table.add_argument("--out", type=Path, default=None, help="write the table to a file")
     from harness.report.report_cli import add_parser as add_report_parser
     add_report_parser(sub, DEFAULT_CACHE)

@@ -70,7 +70,9 @@ def summary_row(summary: dict, rate: str = DEFAULT_RATE) -> str:
     return "| " + " | ".join(cells) + " |"
 
 
-LAYOUTS = ("table1", "table4")
+# the unimanual tables (this module), then the bimanual ones (harness/report/table_bimanual.py)
+UNIMANUAL_LAYOUTS = ("table1", "table4")
+LAYOUTS = (*UNIMANUAL_LAYOUTS, "table2", "table3")
 SPLIT_ORDER = ("si", "usi", "ut")
 SPLIT_GROUP_TITLES = {"si": "Seen instructions", "usi": "Unseen instructions",
                       "ut": "Unseen tasks"}
@@ -398,6 +400,10 @@ def results_table(cells: list[MeasuredCell], options: TableOptions) -> Table:
     """Table I or Table IV of measured cells (and published ones), as a generic Table."""
     validate_rate(options.rate)
     validate_layout(options.layout)
+    if options.layout not in UNIMANUAL_LAYOUTS:
+        raise ValueError(f"layout {options.layout!r} is a bimanual table "
+                         "(harness/report/table_bimanual.py); results_table makes "
+                         f"{', '.join(UNIMANUAL_LAYOUTS)}")
     if options.interval is not None:
         validate_interval(options.interval)
     index = {(c.method, c.task, c.split, c.demos, c.learned): c for c in cells}

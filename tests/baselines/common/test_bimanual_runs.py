@@ -67,9 +67,10 @@ def test_a_tiny_run_on_a_bimanual_task_trains_and_acts_with_two_arms(
     image = tmp_path / "image_metrics.json"
     assert _image_metrics(out / "checkpoint", "--split", "train", "--out", str(image)) == 0
     result = json.loads(image.read_text())
-    assert result["method"] == method and result["steps"] == len(samples)
+    taught = sum(step.training for episode in dataset.episodes() for step in episode.steps)
+    assert result["method"] == method and result["steps"] == taught  # the trained-on steps
     assert set(result["keys"]) == {"left_pick", "left_place", "right_pick", "right_place"}
-    assert result["metrics"]["keypoints"] == 4 * len(samples)
+    assert result["metrics"]["keypoints"] == 4 * taught
     assert all(0.0 <= result["metrics"][k] <= 100.0
                for k in ("ap_5", "ap_10", "ap_20", "ap_50", "quantile"))
     assert result["metrics"]["ap_5"] <= result["metrics"]["ap_50"]
