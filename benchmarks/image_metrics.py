@@ -31,13 +31,22 @@ from pathlib import Path
 import numpy as np
 
 from baselines.common.data import DemoTorchDataset
-from baselines.common.image_metrics import AP_THRESHOLDS_PX, Truth, keypoint_scores, summarise
+from baselines.common.image_metrics import (
+    AP_THRESHOLDS_PX,
+    ArmPrediction,
+    HeadMap,
+    Prediction,
+    Truth,
+    keypoint_scores,
+    summarise,
+)
 from harness.data import DemoDataset
 from harness.methods.registry import get_method
 from harness.protocol.demo_observations import demo_observation
 
 OUTPUT = "image_metrics.json"  # harness/report/table_bimanual.py IMAGE_METRICS
 SPLITS = ("val", "train", "all")
+FLOORS = ("random",)
 
 
 def _training(checkpoint: Path) -> dict:
@@ -50,7 +59,7 @@ def _training(checkpoint: Path) -> dict:
 
 def _steps(dataset: DemoDataset, training: dict, split: str) -> dict[int, list[int]]:
     """Episode -> its training steps in the chosen split (the trainer's own samples)."""
-    if split == "all":
+    if split == "all" or not training:
         chosen = DemoTorchDataset(dataset, context_frames=0, split="train", val_fraction=0.0)
     else:
         chosen = DemoTorchDataset(dataset, context_frames=0, split=split,
@@ -63,16 +72,57 @@ def _steps(dataset: DemoDataset, training: dict, split: str) -> dict[int, list[i
     return dict(steps)
 
 
-def measure(checkpoint: Path, dataset_path: Path | None = None, split: str = "val",
-            max_episodes: int | None = None) -> dict:
+def random_predictions(observations: list, arms: tuple[str, ...],
+                       rng: np.random.Generator) -> list[Prediction]:
+    """The `random` floor's predictions: harness/methods/random_policy.py's policy (the
+    right arm acts, picking a uniform cloth pixel and placing at a uniform pixel) as maps
+    of uniform noise, each read out at its argmax (the pick's over the cloth mask), so
+    that its quantile is that of a map that knows nothing (50 % on average)."""
+    predictions = []
+    for observation in observations:
+        mask = np.asarray(observation.mask, bool)
+        prediction = {}
+        for arm in arms:
+            pick, place = rng.random(mask.shape), rng.random(mask.shape)
+            on_cloth = np.where(mask, pick, -1.0) if mask.any() else pick
+            row, col = np.unravel_index(int(np.argmax(on_cloth)), mask.shape)
+            prow, pcol = np.unravel_index(int(np.argmax(place)), mask.shape)
+            prediction[arm] = ArmPrediction(arm == "right",
+                                            HeadMap((col + 0.5, row + 0.5), pick),
+                                            HeadMap((pcol + 0.5, prow + 0.5), place))
+        predictions.append(prediction)
+    return predictions
+
+
+def measure(checkpoint: Path | None, dataset_path: Path | None = None, split: str = "val",
+            max_episodes: int | None = None, floor: str | None = None,
+            seed: int = 0) -> dict:
     """The JSON `main` writes: the six metrics over every step, per task and per
-    keypoint, and what they rest on."""
+    keypoint, and what they rest on. With `floor` ("random"), the floor's predictions on
+    the same steps instead of the checkpoint's (no checkpoint: every episode of
+    `dataset_path`)."""
     if split not in SPLITS:
         raise ValueError(f"unknown split {split!r}; valid splits: {', '.join(SPLITS)}")
-    training = _training(checkpoint)
-    method = get_method(training["method"])
-    policy = method.load(checkpoint, seed=0)
+    if floor is not None and floor not in FLOORS:
+        raise ValueError(f"unknown floor {floor!r}; valid floors: {', '.join(FLOORS)}")
+    if checkpoint is None and (floor is None or dataset_path is None or split != "all"):
+        raise ValueError("without a checkpoint, give --floor, --dataset and --split all")
+    training = _training(checkpoint) if checkpoint is not None else {}
     dataset = DemoDataset(dataset_path or training["dataset"])
+    if floor is None:
+        method = get_method(training["method"])
+        policy = method.load(checkpoint, seed=0)
+        context_frames = method.context_frames
+
+        def predict(observations: list, index: int) -> list[Prediction]:
+            return policy.predictions(observations)
+    else:
+        arms = tuple(dataset.training_arms())
+        context_frames = 0
+
+        def predict(observations: list, index: int) -> list[Prediction]:
+            return random_predictions(observations, arms,
+                                      np.random.default_rng([seed, index]))
     steps = _steps(dataset, training, split)
     if not steps:
         raise ValueError(f"the {split} split of {dataset.path} has no training steps "
@@ -87,10 +137,9 @@ def measure(checkpoint: Path, dataset_path: Path | None = None, split: str = "va
     image_size = None
     for index in episodes:
         episode = dataset.episode(index)
-        observations = [demo_observation(episode, s, method.context_frames)
-                        for s in steps[index]]
+        observations = [demo_observation(episode, s, context_frames) for s in steps[index]]
         image_size = list(observations[0].depth.shape)
-        for s, prediction in zip(steps[index], policy.predictions(observations), strict=True):
+        for s, prediction in zip(steps[index], predict(observations, index), strict=True):
             demo = episode.steps[s]
             truth = Truth(tuple(bool(a) for a in demo.arm_active),
                           np.asarray(demo.arm_pick_px, float),
@@ -102,10 +151,12 @@ def measure(checkpoint: Path, dataset_path: Path | None = None, split: str = "va
         by_key[score.key].append(score)
     training_parameters = training.get("dataset_parameters") or {}
     return {
-        "kind": "image_metrics", "method": training["method"],
-        "method_preset": training.get("method_preset"), "checkpoint": str(checkpoint),
+        "kind": "image_metrics", "method": floor or training["method"],
+        "floor": floor is not None, "seed": seed if floor is not None else None,
+        "method_preset": None if floor else training.get("method_preset"),
+        "checkpoint": None if checkpoint is None else str(checkpoint),
         "dataset": str(dataset.path), "split": split,
-        "demos_per_task": training_parameters.get("episodes"),
+        "demos_per_task": None if floor else training_parameters.get("episodes"),
         "episodes": len(episodes), "steps": sum(len(steps[e]) for e in episodes),
         "image_size": image_size, "ap_thresholds_px": list(AP_THRESHOLDS_PX),
         "metrics": summarise(every),
@@ -129,7 +180,8 @@ def _table(result: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("checkpoint", type=Path, help="a `harness train` output directory")
+    parser.add_argument("checkpoint", type=Path, nargs="?", default=None,
+                        help="a `harness train` output directory (optional with --floor)")
     parser.add_argument("--dataset", type=Path, default=None,
                         help="the demonstrations (default: the one training.json names)")
     parser.add_argument("--split", choices=SPLITS, default="val",
@@ -137,19 +189,29 @@ def main(argv: list[str] | None = None) -> int:
                              "trained-on ones, or every episode of --dataset")
     parser.add_argument("--max-episodes", type=int, default=None,
                         help="measure at most this many episodes (default: all)")
+    parser.add_argument("--floor", default=None,
+                        help="score the random floor (harness/methods/random_policy.py) "
+                             "on the same steps instead of the checkpoint")
+    parser.add_argument("--seed", type=int, default=0, help="the floor's random stream")
     parser.add_argument("--out", type=Path, default=None,
-                        help=f"where the JSON goes (default: CHECKPOINT/{OUTPUT})")
+                        help=f"where the JSON goes (default: CHECKPOINT/{OUTPUT}, or "
+                             f"CHECKPOINT/image_metrics-FLOOR.json with --floor)")
     args = parser.parse_args(argv)
     if args.max_episodes is not None and args.max_episodes < 1:
         parser.error(f"--max-episodes must be at least 1 (got {args.max_episodes})")
     try:
-        result = measure(args.checkpoint, args.dataset, args.split, args.max_episodes)
+        result = measure(args.checkpoint, args.dataset, args.split, args.max_episodes,
+                         args.floor, args.seed)
+        if args.out is None and args.checkpoint is None:
+            raise ValueError("without a checkpoint, give --out")
     except ValueError as err:
         print(f"image_metrics: {err}", file=sys.stderr)
         return 2
-    out = args.out or args.checkpoint / OUTPUT
+    name = OUTPUT if args.floor is None else f"image_metrics-{args.floor}.json"
+    out = args.out or args.checkpoint / name
     out.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
-    print(f"{result['method']} ({args.checkpoint}): {result['episodes']} {args.split} "
+    print(f"{result['method']} ({args.checkpoint or result['dataset']}): "
+          f"{result['episodes']} {args.split} "
           f"episodes, {result['steps']} steps")
     print(_table(result))
     print(f"image metrics: {out}", file=sys.stderr)

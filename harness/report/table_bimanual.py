@@ -80,6 +80,7 @@ PUBLISHED_TABLE2 = {"ap_5": "AP5", "ap_10": "AP10", "ap_20": "AP20", "ap_50": "A
 PUBLISHED_GROUP = "published (BiFold paper, SoftGym)"
 MEASURED_GROUP = "measured here (PyBullet)"
 IMAGE_METRICS = "image_metrics.json"  # benchmarks/image_metrics.py OUTPUT
+IMAGE_METRICS_GLOB = "image_metrics*.json"  # and image_metrics-random.json, its floor
 PUBLISHED_NOTE = "published-results.json (SoftGym)"
 
 
@@ -312,7 +313,7 @@ def find_image_metrics(paths: Sequence[Path]) -> list[Path]:
     found: list[Path] = []
     for path in paths:
         if path.is_dir():
-            found.extend(sorted(path.rglob(IMAGE_METRICS)))
+            found.extend(sorted(path.rglob(IMAGE_METRICS_GLOB)))
         elif path.is_file() and path.name.endswith(".json"):
             found.append(path)
         elif not path.exists():
@@ -329,7 +330,7 @@ def load_image_metrics(path: Path) -> ImageMetrics | None:
     except (UnicodeDecodeError, json.JSONDecodeError) as err:
         raise ValueError(f"{path} is not readable JSON ({err})") from err
     if not isinstance(data, dict) or data.get("kind") != "image_metrics":
-        if path.name == IMAGE_METRICS:
+        if Path(path.name).match(IMAGE_METRICS_GLOB):
             raise ValueError(f"{path} is not written by benchmarks/image_metrics.py "
                              "(no \"kind\": \"image_metrics\")")
         return None
