@@ -31,6 +31,8 @@ Submodules are imported explicitly (`from baselines.common.heatmaps import ...`)
     data         DemoTorchDataset: training steps as evaluation's observations, mixed
                  tasks, context and subgoal windows, augmentation, validation split;
                  SampleView and split_views: a method's per-sample view of it
+    image_metrics  the BiFold paper's Table II metrics (AP at t px, KP-MSE, quantile)
+                 of every arm's maps against a demonstration step (numpy only)
     heatmaps     Gaussian targets, masked argmax, rotated crops (pixel convention:
                  (u, v) = (column, row), pixel centres at +0.5)
     augment      rotation and shift of an image stack with its pixel labels, seeded

@@ -55,6 +55,7 @@ from harness.report.tables import (
     _provenance,
     _without_markers,
     cell_warnings,
+    preset_note,
     row_title,
     validate_rate,
 )
@@ -121,9 +122,17 @@ def _row_keys(found: Sequence[RowKey], published: Sequence[str], floors: bool
     return [key for method in order for key in by_method.get(method, [(method, None, False)])]
 
 
-def _row_label(key: RowKey, keys: Sequence[RowKey], cells: list[MeasuredCell]) -> str:
+def _row_label(key: RowKey, keys: Sequence[RowKey], cells: list[MeasuredCell],
+               presets: dict[str, set] | None = None) -> str:
+    """The method's title with its preset (as Table I's rows), and the number of
+    demonstrations where a method has rows for several."""
     method, demos, learned = key
     title = row_title(method, cells) if cells else METHOD_TITLES.get(method, method)
+    preset = (presets or {}).get(method, set())
+    if len(preset) == 1 and None not in preset:
+        (name,) = preset
+        note = preset_note(method, name)
+        title = f"{title} ({name}: {note})" if note else f"{title} ({name})"
     if learned and demos == 0:
         return f"{title}, untrained"
     if learned and sum(k[0] == method for k in keys) > 1:
@@ -132,13 +141,14 @@ def _row_label(key: RowKey, keys: Sequence[RowKey], cells: list[MeasuredCell]) -
 
 
 def _rows(groups_rows: list[tuple[RowKey, tuple[Cell, ...]]], keys: Sequence[RowKey],
-          cells: list[MeasuredCell]) -> tuple[Row, ...]:
+          cells: list[MeasuredCell], presets: dict[str, set] | None = None
+          ) -> tuple[Row, ...]:
     rows: list[Row] = []
     for key, row_cells in groups_rows:
         reference = key[0] in REFERENCES or key[0] in FLOORS
         first_reference = reference and bool(rows) and all(r.ranked for r in rows)
-        rows.append(Row(_row_label(key, keys, cells), row_cells, ranked=not reference,
-                        rule_above=first_reference))
+        rows.append(Row(_row_label(key, keys, cells, presets), row_cells,
+                        ranked=not reference, rule_above=first_reference))
     return tuple(rows)
 
 
@@ -398,7 +408,11 @@ def table2(results: list[ImageMetrics], options: TableOptions) -> Table:
     if options.interval is not None:
         context.interval_notes.add(f"{IMAGE_METRICS} holds pooled metrics, so Table II has "
                                    "no intervals")
-    groups = [RowGroup(MEASURED_GROUP, _rows(measured, keys, []))]
+    presets: dict[str, set] = {}
+    for result in results:
+        if result.learned:
+            presets.setdefault(result.method, set()).add(result.method_preset)
+    groups = [RowGroup(MEASURED_GROUP, _rows(measured, keys, [], presets))]
     if published:
         table = options.published[PUBLISHED_KEYS["table2"]]  # type: ignore[index]
         names = table.get("metrics", [])
