@@ -122,24 +122,26 @@ class WithDevice(Fixed):
         self.where = torch.nn.Parameter(torch.zeros(1))
 
 
-def test_the_image_metrics_read_out_every_arm_as_acting_does(dg):
+@pytest.mark.parametrize("arms", [2, 1])
+def test_the_image_metrics_read_out_every_arm_as_acting_does(dg, arms):
     """`predict` (baselines/common/image_metrics.py's input): each arm's pixels and acting
     flag as `act` gives them, the pick scored over the valid sampled points with their
-    pixels as candidates, the place over pixels."""
+    pixels as candidates, the place over pixels; a one-arm model has the right arm's."""
     from baselines.deng.data import graph_inputs
     from baselines.deng.learner import act, predict
 
-    config = two_arm_config(TINY)
+    config = two_arm_config(TINY) if arms == 2 else TINY
     depth, mask = dg.square_cloth(100)
     obs = [dg.observation(depth, mask, "Fold it only using the right arm.")]
     (_, points, valid) = graph_inputs(obs[0].depth, obs[0].mask, obs[0].camera, config)
-    pick = torch.full((1, 2, len(points)), -10.0)
-    pick[0, 1, 5] = 2.0
-    place = torch.zeros(1, 2, 224, 224)
+    pick = torch.full((1, arms, len(points)), -10.0)
+    pick[0, -1, 5] = 2.0
+    place = torch.zeros(1, arms, 224, 224)
     place[0, :, 30, 40] = 1.0
     model = WithDevice(pick, place, config)
     (action,), _ = act(model, config, obs)
     (prediction,) = predict(model, config, obs)
+    assert set(prediction) == ({"left", "right"} if arms == 2 else {"right"})
     assert {a for a, p in prediction.items() if p.acting} == set(action.arms()) == {"right"}
     right = prediction["right"]
     assert (right.pick.pixel, right.place.pixel) == (action.right.pick, action.right.place)
