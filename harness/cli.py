@@ -197,7 +197,8 @@ def build_parser() -> argparse.ArgumentParser:
     table.add_argument("--rate", default=DEFAULT_RATE, help="the rate of every cell "
                        "(default success_rate, the paper's)")
     table.add_argument("--published", action="store_true",
-                       help="add the paper's numbers (SoftGym) in columns labelled published")
+                       help="add the paper's numbers (SoftGym), labelled published: columns "
+                            "in table1/table4, a row group in table2/table3")
     table.add_argument("--ci", nargs="?", const="bootstrap", default=None,
                        help="95%% intervals: bootstrap (over episodes; the default) or wilson")
     table.add_argument("--compare", nargs=2, metavar=("A", "B"), action="append",
