@@ -101,21 +101,24 @@ class LearnedPolicy(Policy):
         return None if self._last is None else self._last()
 
     def predictions(self, observations: list[Observation]) -> list[Prediction]:
-        """Every arm's maps and read-out for each observation, one forward pass each (as
-        `act_batch`), for the image metrics (baselines/common/image_metrics.py);
-        ValueError (one line) for a method that gives none (`Learner.predict`)."""
+        """Every arm's maps and read-out for each observation, from passes of the shape
+        `act_batch` runs (so the read-out is bit for bit the one acting gives), for the
+        image metrics (baselines/common/image_metrics.py); ValueError (one line) for a
+        method that gives none (`Learner.predict`)."""
         if self.learner.predict is None:
             raise ValueError(f"method {self.learner.name!r} gives no maps to score "
                              "(its Learner has no predict); methods that do: bifold, "
                              "bifold_no_context, deng")
         predictions: list[Prediction] = []
-        with torch.no_grad():
-            for observation in observations:
-                for module in self.model.modules():
-                    if isinstance(module, TextEncoder):
-                        module.remember([observation.instruction])
+        for start in range(0, len(observations), PASS_BATCH):
+            chunk = observations[start:start + PASS_BATCH]
+            filled = chunk + [chunk[-1]] * (PASS_BATCH - len(chunk))
+            for module in self.model.modules():
+                if isinstance(module, TextEncoder):
+                    module.remember([o.instruction for o in filled])
+            with torch.no_grad():
                 predictions += self.learner.predict(self.model, self.typed_config,
-                                                    [observation])
+                                                    filled)[:len(chunk)]
         return predictions
 
     def save(self, directory: str | Path) -> None:
