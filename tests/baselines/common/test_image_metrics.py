@@ -121,3 +121,34 @@ def test_a_one_arm_model_has_two_keypoints_and_bad_arms_are_refused():
     with pytest.raises(ValueError, match="valid arms: left, right") as error:
         keypoint_scores({"middle": arm(*RIGHT)}, truth(right=RIGHT))
     assert "\n" not in str(error.value)
+
+
+@pytest.mark.parametrize(("name", "changes"), [("bifold", {}), ("bifold", {"arms": "both"}),
+                                               ("deng", {}), ("deng", {"arms": 2})])
+def test_a_policys_predictions_read_out_as_it_acts(name, changes):
+    """LearnedPolicy.predictions on tiny untrained models (one and two arms): per
+    observation, the acting arms and their pixels are those act_batch gives, over more
+    observations than one pass holds; a method without maps is refused in one line."""
+    from dataclasses import asdict
+
+    pytest.importorskip("torch")
+    pytest.importorskip("transformers")
+    if name == "deng":
+        pytest.importorskip("torch_geometric")
+    from baselines.common.policy import PASS_BATCH
+    from baselines.common.synthetic import observations
+    from harness.methods.registry import get_method
+
+    method = get_method(name)
+    policy = method.build({**asdict(method.presets["tiny"]), **changes}, seed=0)
+    obs = observations(PASS_BATCH + 1, seed=2)
+    for prediction, action in zip(policy.predictions(obs), policy.act_batch(obs),
+                                  strict=True):
+        assert {a for a, p in prediction.items() if p.acting} == set(action.arms())
+        for arm, pp in action.arms().items():
+            assert (prediction[arm].pick.pixel, prediction[arm].place.pixel) == (pp.pick,
+                                                                                 pp.place)
+    cliport = get_method("cliport")
+    with pytest.raises(ValueError, match="gives no maps to score") as error:
+        cliport.build(asdict(cliport.presets["tiny"]), seed=0).predictions(obs[:1])
+    assert "\n" not in str(error.value)
