@@ -189,7 +189,7 @@ def build_parser() -> argparse.ArgumentParser:
     _device(run)
     _executor_options(run)
 
-    table = sub.add_parser("table", help="results as the paper's Table I (or IV): LaTeX, "
+    table = sub.add_parser("table", help="results as the paper's Table I (or II-IV): LaTeX, "
                                          "Markdown, CSV")
     table.add_argument("paths", nargs="*", type=Path,
                        help="summary.json files or directories (default: results/)")
@@ -197,7 +197,8 @@ def build_parser() -> argparse.ArgumentParser:
     table.add_argument("--rate", default=DEFAULT_RATE, help="the rate of every cell "
                        "(default success_rate, the paper's)")
     table.add_argument("--published", action="store_true",
-                       help="add the paper's numbers (SoftGym) in columns labelled published")
+                       help="add the paper's numbers (SoftGym), labelled published: columns "
+                            "in table1/table4, a row group in table2/table3")
     table.add_argument("--ci", nargs="?", const="bootstrap", default=None,
                        help="95%% intervals: bootstrap (over episodes; the default) or wilson")
     table.add_argument("--compare", nargs=2, metavar=("A", "B"), action="append",
@@ -210,7 +211,9 @@ def build_parser() -> argparse.ArgumentParser:
     table.add_argument("--pick", default="newest",
                        help="two runs for one cell: newest (default; the footnotes name the "
                             "run left out) or error")
-    table.add_argument("--layout", default="table1", help="table1 (default) or table4")
+    table.add_argument("--layout", default="table1",
+                       help="table1 (default) or table4; table3 (bimanual runs) or table2 "
+                            "(image_metrics.json of benchmarks/image_metrics.py)")
     table.add_argument("--out", type=Path, default=None, help="write the table to a file")
     from harness.report.report_cli import add_parser as add_report_parser
     add_report_parser(sub, DEFAULT_CACHE)
