@@ -36,7 +36,8 @@ def _json_object(text: str) -> dict:
 
 def _common(parser: argparse.ArgumentParser, task_required: bool = True) -> None:
     parser.add_argument("--task", required=task_required,
-                        help="task name (see `harness list`), or `all` for every task")
+                        help="task name (see `harness list`), `all` for every unimanual "
+                             "task, or `all_bimanual` for every bimanual one")
     parser.add_argument("--preset", default="default",
                         help="simulator preset: default, or tiny for fast CPU smoke runs")
     parser.add_argument("--seed", type=int, default=0, help="first episode seed")
@@ -290,12 +291,13 @@ def _eval_config(args: argparse.Namespace, task: str, out: Path, checkpoint: str
 
 
 def _task_outs(args: argparse.Namespace) -> list[tuple[str, Path]]:
-    """(task, result directory) per evaluated task: `--task all` nests one per task."""
-    from tasks import ALL_TASKS, expand_tasks
+    """(task, result directory) per evaluated task: a pseudo-task (`--task all`,
+    `all_bimanual`) nests one per task."""
+    from tasks import PSEUDO_TASKS, expand_tasks
 
     tasks = expand_tasks(args.task)
     base = _default_out(args)
-    if args.task == ALL_TASKS:
+    if args.task in PSEUDO_TASKS:
         return [(task, base / task) for task in tasks]
     return [(tasks[0], base)]
 

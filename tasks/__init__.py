@@ -13,7 +13,9 @@ from tasks import unimanual as _unimanual  # noqa: F401  (registers the built-in
 from tasks.bimanual import suite as _bimanual  # noqa: F401  (registers the bimanual suite)
 from tasks.plan import ArmPlan, BimanualStepPlan, ClothSetup, EpisodePlan, StepPlan
 from tasks.registry import (
+    ALL_BIMANUAL_TASKS,
     ALL_TASKS,
+    PSEUDO_TASKS,
     SPLITS,
     SUITES,
     TEST_SPLITS,
@@ -28,7 +30,9 @@ from tasks.registry import (
 )
 
 __all__ = [
+    "ALL_BIMANUAL_TASKS",
     "ALL_TASKS",
+    "PSEUDO_TASKS",
     "SPLITS",
     "SUITES",
     "TEST_SPLITS",

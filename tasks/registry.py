@@ -33,6 +33,11 @@ TEST_SPLITS: tuple[str, ...] = ("si", "usi", "ut")
 PAPER_EPISODES_PER_SPLIT = 50
 #: The pseudo-task naming every registered task (multi-task training and evaluation).
 ALL_TASKS = "all"
+#: The pseudo-task naming every bimanual task: one two-arm model on every garment, as the
+#: BiFold paper trains its bimanual model (docs/bimanual.md).
+ALL_BIMANUAL_TASKS = "all_bimanual"
+#: Each pseudo-task and the suite it names.
+PSEUDO_TASKS = {ALL_TASKS: "unimanual", ALL_BIMANUAL_TASKS: "bimanual"}
 
 
 class Task(Protocol):
@@ -96,16 +101,16 @@ def get_task(name: str) -> Task:
 
 
 def expand_tasks(name: str) -> tuple[str, ...]:
-    """The tasks a `--task` value names: one task, or every task for `ALL_TASKS`.
+    """The tasks a `--task` value names: one task, or every task of a pseudo-task's suite.
 
     Deng et al. and BiFold train one model on all five tasks; `all` is that pseudo-task
-    (the unimanual suite: a bimanual task is named on its own).
+    (the unimanual suite), and `all_bimanual` the same for the bimanual garments.
     """
-    if name == ALL_TASKS:
-        return tuple(list_tasks())
+    if name in PSEUDO_TASKS:
+        return tuple(list_tasks(PSEUDO_TASKS[name]))
     if name not in _REGISTRY:
         raise ValueError(f"unknown task {name!r}; valid tasks: "
-                         f"{', '.join([*_REGISTRY, ALL_TASKS])}")
+                         f"{', '.join([*_REGISTRY, *PSEUDO_TASKS])}")
     return (name,)
 
 

@@ -35,7 +35,10 @@ def test_suites_keep_the_unimanual_lists_and_all():
     assert list_tasks("bimanual") == BIMANUAL
     assert list_tasks(None) == UNIMANUAL + BIMANUAL
     assert expand_tasks("all") == tuple(UNIMANUAL)
+    assert expand_tasks("all_bimanual") == tuple(BIMANUAL)  # one two-arm model's tasks
     assert expand_tasks("bimanual_top") == ("bimanual_top",)
+    with pytest.raises(ValueError, match=r"valid tasks: .*all, all_bimanual"):
+        expand_tasks("bimanual")
     assert {task_suite(t) for t in BIMANUAL} == {"bimanual"}
     assert task_suite("corner") == "unimanual"
 

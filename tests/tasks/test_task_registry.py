@@ -153,4 +153,5 @@ PUBLIC_NAMES = ["ALL_TASKS", "SPLITS", "TEST_SPLITS", "ClothSetup", "EpisodePlan
                 "Task", "expand_tasks", "get_task", "list_tasks", "register_task",
                 "stream_seed", "validate_split",
                 # the bimanual suite (docs/bimanual.md), added without changing the above
-                "SUITES", "ArmPlan", "BimanualStepPlan", "task_suite"]
+                "SUITES", "ArmPlan", "BimanualStepPlan", "task_suite",
+                "ALL_BIMANUAL_TASKS", "PSEUDO_TASKS"]
