@@ -3,15 +3,27 @@ the random-policy tests reuse the references the oracle tests computed)."""
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import shutil
 import subprocess
 import sys
 from pathlib import Path
+from types import ModuleType
 
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
+
+
+def script_module(relative: str) -> ModuleType:
+    """The repository's script at `relative` (e.g. "benchmarks/tune_small.py"), imported
+    as a module: benchmarks/ is not a package."""
+    path = REPO / relative
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 @pytest.fixture(scope="session")

@@ -3,19 +3,14 @@ records, each run's timings.json) into per-method minutes and the whole table's 
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
-from tests.harness.conftest import REPO
+from tests.harness.conftest import script_module
 
 
 def _module():
-    spec = importlib.util.spec_from_file_location("table1_cost",
-                                                  REPO / "benchmarks" / "table1_cost.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return script_module("benchmarks/table1_cost.py")
 
 
 def test_minutes_come_from_the_runs_files(tmp_path: Path) -> None:

@@ -4,23 +4,18 @@ the budget of 3 refused beyond it."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 
 import pytest
 
 from harness.demos import DemoConfig, generate_demos
-from tests.harness.conftest import REPO
+from tests.harness.conftest import script_module
 
 pytest.importorskip("torch")
 
 
 def _module():
-    spec = importlib.util.spec_from_file_location("tune_small",
-                                                  REPO / "benchmarks" / "tune_small.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return script_module("benchmarks/tune_small.py")
 
 
 @pytest.mark.slow
