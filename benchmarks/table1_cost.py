@@ -57,7 +57,7 @@ def evaluated(table1: Path, method: str) -> tuple[int, float]:
 
 
 def methods_in(table1: Path, tuning: Path) -> list[str]:
-    names = {p.name.rsplit("-", 1)[0] for p in table1.glob("*-*") if p.is_dir()}
+    names = {p.name.split("-")[0] for p in table1.glob("*-*") if p.is_dir()}  # <m>-<task>-<split>
     names |= {p.stem for p in tuning.glob("*.json")}
     return sorted(names)
 

@@ -8,9 +8,11 @@
 # finished stage costs seconds.
 #
 # Order, so that the cheapest complete rows land first: the floors (noop, random), then the
-# oracle, then each learned method (its tuning trials on held-out demonstrations,
-# benchmarks/tune_small.py, the chosen checkpoint exported to results/checkpoints/, then
-# its evaluation). Wall times go to results/table1/timings.tsv.
+# oracle, then the learned methods: each one's checkpoint (its tuning trials on held-out
+# demonstrations, benchmarks/tune_small.py, the chosen one exported to
+# results/checkpoints/), then their evaluations split by split, si first. Every run is one
+# method on one task and split, in results/table1/<method>-<task>-<split>/. Wall times go
+# to results/table1/timings.tsv.
 #
 #   bash results/make_table1.sh                     # everything, in that order
 #   STAGES="floors oracle" bash results/make_table1.sh
@@ -33,6 +35,7 @@ TUNE_ARGS="${TUNE_ARGS:-}"   # e.g. --method-preset tiny, for a smoke run
 STAGES="${STAGES:-demos floors oracle learned}"
 METHODS="${METHODS:-deng foldsformer cliport bifold_no_context bifold}"
 TASKS="${TASKS:-corner triangle half tshirt trousers}"
+SPLITS="${SPLITS:-si usi ut}"
 OUT="${OUT:-results/table1}"
 mkdir -p "$OUT"
 
@@ -60,12 +63,12 @@ dataset() {  # the 500 demonstrations' directory (generated, or found in the cac
     | sed -n 's/^dataset: //p'
 }
 
-evaluate() {  # evaluate METHOD TASK [harness eval options...]
-  local method=$1 task=$2
-  shift 2
-  timed "eval $method $task" harness eval --method "$method" --task "$task" \
-    --episodes "$EPISODES" --workers "$WORKERS" --cache "$CACHE" --preset "$PRESET" \
-    --no-progress --out "$OUT/$method-$task" "$@"
+evaluate() {  # evaluate METHOD TASK SPLIT [harness eval options...]: one run per split
+  local method=$1 task=$2 split=$3
+  shift 3
+  timed "eval $method $task $split" harness eval --method "$method" --task "$task" \
+    --split "$split" --episodes "$EPISODES" --workers "$WORKERS" --cache "$CACHE" \
+    --preset "$PRESET" --no-progress --out "$OUT/$method-$task-$split" "$@"
 }
 
 train() {  # train METHOD DATASET: its tuning trials, then the chosen one exported
@@ -85,20 +88,26 @@ for stage in $STAGES; do
     demos)
       timed "demos all $DEMOS" dataset > /dev/null ;;
     floors)
-      for method in noop random; do
-        for task in $TASKS; do evaluate "$method" "$task"; done
+      for split in $SPLITS; do
+        for method in noop random; do
+          for task in $TASKS; do evaluate "$method" "$task" "$split"; done
+        done
       done ;;
     oracle)
-      for task in $TASKS; do evaluate oracle "$task"; done ;;
+      for split in $SPLITS; do
+        for task in $TASKS; do evaluate oracle "$task" "$split"; done
+      done ;;
     train)
       data=$(dataset)
       for method in $METHODS; do train "$method" "$data"; done ;;
-    learned)
+    learned)  # every checkpoint first, then split by split: the si rows land first
       data=$(dataset)
-      for method in $METHODS; do
-        train "$method" "$data"
-        for task in $TASKS; do
-          evaluate "$method" "$task" --checkpoint "$OUT/../checkpoints/$method-small"
+      for method in $METHODS; do train "$method" "$data"; done
+      for split in $SPLITS; do
+        for method in $METHODS; do
+          for task in $TASKS; do
+            evaluate "$method" "$task" "$split" --checkpoint "$OUT/../checkpoints/$method-small"
+          done
         done
       done ;;
     *)

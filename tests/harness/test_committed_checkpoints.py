@@ -1,7 +1,7 @@
 """Every committed `small` checkpoint (results/checkpoints/<method>-small, a release of
 `harness export`) evaluates to its committed Table I records: `harness eval --checkpoint`
 on two Half episodes of the seen split gives, step for step, the records of those seeds
-in results/table1/<method>-half/records.jsonl (the run's own identity and digest aside,
+in results/table1/<method>-half-si/records.jsonl (the run's own identity and digest aside,
 since the run named 50 episodes)."""
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ def test_a_committed_checkpoint_evaluates_to_its_committed_records(method, tmp_p
                                                                    shared_cache):
     if method == "deng":
         pytest.importorskip("torch_geometric")
-    run = TABLE1 / f"{method}-{TASK}"
+    run = TABLE1 / f"{method}-{TASK}-{SPLIT}"
     assert (run / "records.jsonl").is_file(), f"{method}-small is committed without {run}"
     summary = json.loads((run / "summary.json").read_text())
     out = tmp_path / "eval"

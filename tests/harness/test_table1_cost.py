@@ -15,14 +15,14 @@ def _module():
 
 def test_minutes_come_from_the_runs_files(tmp_path: Path) -> None:
     table1, tuning = tmp_path / "table1", tmp_path / "tuning"
-    for name, episodes, seconds in (("deng-corner", 150, 3000.0), ("deng-half", 150, 1500.0),
-                                    ("noop-corner", 150, 900.0)):
+    for name, episodes, seconds in (("deng-corner-si", 150, 3000.0), ("deng-half-si", 150, 1500.0),
+                                    ("noop-corner-si", 150, 900.0)):
         (table1 / name).mkdir(parents=True)
         (table1 / name / "timings.json").write_text(json.dumps(
             {"episodes_timed": episodes, "episode_seconds_total": seconds}))
     (table1 / "timings.tsv").write_text("demos all 100\t3600\ntune deng\t2400\n"
-                                        "eval deng corner\t1200\neval deng corner\t600\n"
-                                        "eval deng half\t1200\neval noop corner\t600\n")
+                                        "eval deng corner si\t1200\neval deng corner si\t600\n"
+                                        "eval deng half si\t1200\neval noop corner si\t600\n")
     tuning.mkdir()
     (tuning / "deng.json").write_text(json.dumps({"chosen": "recipe", "trials": [
         {"name": "recipe", "train_minutes": 40.0}, {"name": "wide", "train_minutes": 50.0}]}))
