@@ -11,6 +11,7 @@ import io
 import json
 import os
 import re
+import shlex
 import shutil
 import subprocess
 from pathlib import Path
@@ -26,8 +27,9 @@ from harness.report.table_render import Cell, Column, Row, RowGroup, Table, emph
 REPO = Path(__file__).resolve().parents[2]
 TASKS = ("corner", "triangle", "half", "tshirt", "trousers")
 SPLITS = ("si", "usi", "ut")
-README_BEGIN = "<!-- harness table: begin (harness table --format markdown --floors) -->"
-README_END = "<!-- harness table: end -->"
+#: a README table: the command that prints it in the begin marker, then exactly its output
+README_BLOCK = re.compile(r"<!-- harness table: begin \((harness table [^)]*)\) -->\n(.*?)\n"
+                          r"<!-- harness table: end -->", re.S)
 
 # An episode: a list of (method_acts, success) steps.
 Episode = list[tuple[bool, bool]]
@@ -616,7 +618,7 @@ def test_latex_checker_catches_errors() -> None:
 
 # ---- the README's table -------------------------------------------------------------------
 
-def test_readme_table_is_what_the_command_prints(capsys, monkeypatch) -> None:
+def test_readme_tables_are_what_their_commands_print(capsys, monkeypatch) -> None:
     expected = [REPO / "results" / "runs" / f"{m}-{t}-default" / "summary.json"
                 for m in ("oracle", "noop", "random") for t in TASKS]
     missing = [p for p in expected if not p.is_file()]
@@ -624,10 +626,13 @@ def test_readme_table_is_what_the_command_prints(capsys, monkeypatch) -> None:
         pytest.skip(f"{len(missing)} committed summaries are not there yet, e.g. "
                     f"{missing[0].relative_to(REPO)} (results/make_runs.sh)")
     readme = (REPO / "README.md").read_text(encoding="utf-8")
-    assert README_BEGIN in readme and README_END in readme
-    block = readme.split(README_BEGIN, 1)[1].split(README_END, 1)[0].strip("\n")
+    blocks = README_BLOCK.findall(readme)
+    rates = {"method_step_success_rate" in command for command, _ in blocks}
+    assert rates == {False, True}, "the README shows both rates, each between markers"
     monkeypatch.chdir(REPO)
-    assert block == _table(capsys, "--format", "markdown", "--floors").rstrip("\n")
+    for command, block in blocks:
+        printed = _table(capsys, *shlex.split(command)[2:]).rstrip("\n")
+        assert block.strip("\n") == printed, f"README table of `{command}` is stale"
 
 
 def test_a_row_names_its_method_preset_and_what_it_lacks(tmp_path: Path, capsys) -> None:
