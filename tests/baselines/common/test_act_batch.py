@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import asdict
 
 import numpy as np
@@ -19,11 +20,18 @@ from harness.methods.registry import get_method
 METHODS = ["bifold", "deng", "cliport", "foldsformer"]
 
 
-def tiny_policy(name: str):
-    if name == "deng":
-        pytest.importorskip("torch_geometric")
+@functools.cache
+def _built(name: str):
     method = get_method(name)
     return method.build(asdict(method.presets["tiny"]), seed=0)
+
+
+def tiny_policy(name: str):
+    """The method's tiny policy, built once for the module: a learned policy keeps no
+    state between calls but its last maps (baselines/common/policy.py)."""
+    if name == "deng":
+        pytest.importorskip("torch_geometric")
+    return _built(name)
 
 
 def maps(policy) -> dict[str, np.ndarray]:
@@ -37,11 +45,11 @@ def same_maps(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
 @pytest.mark.parametrize("name", METHODS)
 def test_batch_of_eight_acts_as_eight_batches_of_one(name):
     obs = observations(PASS_BATCH, seed=3)
-    alone = tiny_policy(name)
-    one_at_a_time = [alone.act_batch([o])[0] for o in obs]
-    together = tiny_policy(name)
-    assert together.act_batch(obs) == one_at_a_time
-    assert same_maps(maps(together), maps(alone))  # the last observation's maps
+    policy = tiny_policy(name)
+    one_at_a_time = [policy.act_batch([o])[0] for o in obs]
+    alone = maps(policy)  # the last observation's maps, acted on alone
+    assert policy.act_batch(obs) == one_at_a_time
+    assert same_maps(maps(policy), alone)
 
 
 @pytest.mark.parametrize("name", METHODS)
