@@ -40,13 +40,19 @@ OUT="${OUT:-results/table1}"
 mkdir -p "$OUT"
 
 # the configurations each method tries beyond the recipe (at most 3; README.md, "How the
-# `small` presets are trained"), as NAME='{json}' arguments of benchmarks/tune_small.py
+# `small` presets are trained"), each NAME={json} with no spaces, given to
+# benchmarks/tune_small.py as --trial.
+# Every method tries the same one: the recipe at lr 3e-4, the one knob all five share (and
+# the lr BiFold's and Foldsformer's `small` had before the recipe), after BiFold's recipe
+# run stalled near the uniform map's loss with a spike at epoch 6 (results/README.md,
+# "Tuning the `small` presets").
+LOWER_LR='lr3e-4={"lr":0.0003}'
 declare -A TRIALS=(
-  [deng]=""
-  [foldsformer]=""
-  [cliport]=""
-  [bifold_no_context]=""
-  [bifold]=""
+  [deng]="$LOWER_LR"
+  [foldsformer]="$LOWER_LR"
+  [cliport]="$LOWER_LR"
+  [bifold_no_context]="$LOWER_LR"
+  [bifold]="$LOWER_LR"
 )
 
 timed() {  # timed LABEL COMMAND...: run it, append its wall seconds to timings.tsv
@@ -72,11 +78,13 @@ evaluate() {  # evaluate METHOD TASK SPLIT [harness eval options...]: one run pe
 }
 
 train() {  # train METHOD DATASET: its tuning trials, then the chosen one exported
-  local method=$1 data=$2 chosen
-  # shellcheck disable=SC2086  # the trials are separate arguments
+  local method=$1 data=$2 chosen trial
+  local trials=()
+  for trial in ${TRIALS[$method]}; do trials+=(--trial "$trial"); done
+  # shellcheck disable=SC2086  # TUNE_ARGS holds separate arguments
   timed "tune $method" python benchmarks/tune_small.py --method "$method" \
     --dataset "$data" --work "$CACHE/tuning" --out "$OUT/../tuning" $TUNE_ARGS \
-    ${TRIALS[$method]}
+    "${trials[@]}"
   chosen=$(python -c "import json,sys; print(json.load(open(sys.argv[1]))['chosen'])" \
     "$OUT/../tuning/$method.json")
   harness export --checkpoint "$CACHE/tuning/$method/$chosen" \
