@@ -5,8 +5,8 @@ exactly the batch given. The last column counts the actions of `forward` over 8
 observations that differ from acting on each alone (`act_batch` of one): none, since
 `act_batch` of one is a pass of 8 too.
 
-By default the models are the tiny presets, built untrained. `--checkpoint METHOD=DIR`
-measures a trained model instead (`harness train` writes DIR), and `--dataset DIR`
+By default the models are the tiny presets (`--preset` names another), built untrained.
+`--checkpoint METHOD=DIR` measures a trained model instead (`harness train` writes DIR), and `--dataset DIR`
 acts on the observations of a demonstration dataset (`harness demos` writes it) instead
 of the synthetic ones of baselines/common/synthetic.py: a trained model's maps on real
 observations are what decides how often an action changes. CPU only.
@@ -14,7 +14,7 @@ observations are what decides how often an action changes. CPU only.
 Run from the repository root, on an otherwise idle machine for numbers worth comparing:
 
     PYTHONPATH=. python benchmarks/act_throughput.py [--repeats 3] [--threads 2] \\
-        [--checkpoint deng=runs/deng/checkpoint] [--dataset DIR]
+        [--preset small] [--checkpoint deng=runs/deng/checkpoint] [--dataset DIR]
 """
 
 from __future__ import annotations
@@ -36,11 +36,14 @@ WAYS = ("act_batch", "forward")
 SAMPLED = 32  # observations compared, one pass of 8 against alone, per method
 
 
-def make_policy(name: str, checkpoints: dict[str, str]):
+def make_policy(name: str, checkpoints: dict[str, str], preset: str = "tiny"):
     method = get_method(name)
     if name in checkpoints:
         return method.load(checkpoints[name], seed=0)
-    return method.build(asdict(method.presets["tiny"]), seed=0)
+    if preset not in method.presets:
+        raise SystemExit(f"--preset {preset!r}: {name} has presets "
+                         f"{', '.join(method.presets)}")
+    return method.build(asdict(method.presets[preset]), seed=0)
 
 
 def observations_for(name: str, count: int, dataset: str | None, seed: int) -> list:
@@ -96,17 +99,19 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--checkpoint", action="append", default=[], metavar="METHOD=DIR")
     parser.add_argument("--dataset", default=None)
+    parser.add_argument("--preset", default="tiny",
+                        help="the method preset built when no checkpoint is named")
     parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=METHODS)
     args = parser.parse_args()
     checkpoints = parse_checkpoints(args.checkpoint)
     torch.set_num_threads(args.threads)
     source = args.dataset or "synthetic observations"
-    print(f"act() throughput, observations/s (tiny presets untrained unless a checkpoint "
+    print(f"act() throughput, observations/s ({args.preset} presets untrained unless a checkpoint "
           f"is named; {source}; CPU, {args.threads} threads)")
     print(f"{'method':<20}{'model':<11}{'way':<11}"
           + "".join(f"{f'batch {b}':>10}" for b in BATCHES) + f"{'changed':>12}")
     for name in args.methods:
-        policy = make_policy(name, checkpoints)
+        policy = make_policy(name, checkpoints, args.preset)
         model = "trained" if name in checkpoints else "untrained"
         obs = observations_for(name, max(max(BATCHES), SAMPLED), args.dataset, seed=1)
         for way in WAYS:
