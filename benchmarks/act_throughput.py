@@ -7,9 +7,9 @@ observations that differ from acting on each alone (`act_batch` of one): none, s
 
 By default the models are the tiny presets (`--preset` names another), built untrained.
 `--checkpoint METHOD=DIR` measures a trained model instead (`harness train` writes DIR),
-and `--dataset DIR` acts on the observations of a demonstration dataset (`harness demos` writes it) instead
-of the synthetic ones of baselines/common/synthetic.py: a trained model's maps on real
-observations are what decides how often an action changes. CPU only.
+and `--dataset DIR` acts on the observations of a demonstration dataset (`harness demos`
+writes it) instead of the synthetic ones of baselines/common/synthetic.py: a trained
+model's maps on real observations are what decides how often an action changes. CPU only.
 
 Run from the repository root, on an otherwise idle machine for numbers worth comparing:
 
