@@ -14,8 +14,8 @@ batch (tests/baselines/common/test_act_batch.py; docs/architecture.md, "Batching
 episodes"). What filling costs: on the CPU a pass of 8 takes about as long as 8 passes of
 one, so a lone observation pays up to a second for a `small` model (docs/architecture.md
 gives the measured rates), against several seconds of physics per action; on a GPU (not
-measured here) a pass's time grows far less with its rows. `forward` is one pass over exactly the observations
-given; benchmarks/act_throughput.py measures both.
+measured here) a pass's time grows far less with its rows. `forward` is one pass over
+exactly the observations given; benchmarks/act_throughput.py measures both.
 """
 
 from __future__ import annotations
