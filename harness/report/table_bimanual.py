@@ -24,7 +24,7 @@ from pathlib import Path
 
 from harness.protocol.records import read_records
 from harness.report.intervals import CAPTIONS, Outcome, bootstrap_interval, validate_interval
-from harness.report.table_data import RECORDS, MeasuredCell
+from harness.report.table_data import RECORDS, MeasuredCell, keep_newest
 from harness.report.table_render import (
     BLANK,
     MISSING,
@@ -365,25 +365,20 @@ def load_table2_rows(paths: Sequence[Path], pick: str = "newest"
     """One result per (method, demonstrations), the newest by default (`--pick error`
     refuses two), and a footnote per file left out."""
     rows: dict[RowKey, ImageMetrics] = {}
-    dropped = []
+    dropped: list[tuple[RowKey, ImageMetrics]] = []
     for path in find_image_metrics(paths):
         result = load_image_metrics(path)
         if result is None:
             continue
         key = (result.method, result.demos, result.learned)
-        other = rows.get(key)
-        if other is None:
-            rows[key] = result
-            continue
-        if pick == "error":
-            raise ValueError(f"two image metrics for {result.method}: {other.source} and "
-                             f"{result.source}; give the paths of one, or --pick newest")
-        old, new = sorted((other, result), key=lambda r: (r.source.stat().st_mtime_ns,
-                                                          str(r.source)))
-        rows[key] = new
-        dropped.append(f"Not shown: {old.source}, older image metrics of {result.method} "
-                       f"than {new.source}")
-    return list(rows.values()), tuple(dropped)
+        keep_newest(rows, dropped, key, result,
+                    lambda r: (r.source.stat().st_mtime_ns, str(r.source)), pick,
+                    lambda other, r=result: f"two image metrics for {r.method}: "
+                    f"{other.source} and {r.source}; give the paths of one, or --pick newest")
+    # named against the file finally shown, the newest of three or more too
+    return list(rows.values()), tuple(
+        f"Not shown: {old.source}, older image metrics of {key[0]} than {rows[key].source}"
+        for key, old in dropped)
 
 
 def table2(results: list[ImageMetrics], options: TableOptions) -> Table:

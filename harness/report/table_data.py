@@ -225,6 +225,22 @@ def _written_ns(source: Path) -> tuple[int, str]:
     return (source / SUMMARY).stat().st_mtime_ns, str(source)
 
 
+def keep_newest(kept: dict, dropped: list, key: tuple, item, written, pick: str,
+                twice) -> None:
+    """Put `item` under `key` in `kept`, or, when `key` already holds one, keep the later
+    written (`written(item)`: a sortable when) and append (key, the other) to `dropped`;
+    with `pick` "error" a second item is a ValueError of `twice(the one already kept)`."""
+    other = kept.get(key)
+    if other is None:
+        kept[key] = item
+        return
+    if pick == "error":
+        raise ValueError(twice(other))
+    old, new = sorted((other, item), key=written)
+    kept[key] = new
+    dropped.append((key, old))
+
+
 def load_cells_and_dropped(paths: Sequence[Path], rate: str, with_outcomes: bool = False,
                            pick: str = "newest"
                            ) -> tuple[list[MeasuredCell], list[DroppedRun]]:
@@ -236,7 +252,7 @@ def load_cells_and_dropped(paths: Sequence[Path], rate: str, with_outcomes: bool
     them instead, for a table that must rest on exactly the runs given."""
     validate_pick(pick)
     cells: dict[tuple, MeasuredCell] = {}
-    dropped: list[tuple[tuple, Path]] = []  # (cell key, the run left out)
+    dropped: list[tuple[tuple, MeasuredCell]] = []  # (cell key, the run left out)
     for path in find_summaries(paths):
         summary = load_summary(path)
         # read even when no interval needs them: reading checks their digest chain
@@ -245,20 +261,13 @@ def load_cells_and_dropped(paths: Sequence[Path], rate: str, with_outcomes: bool
         for cell in summary_cells(summary, path.parent, rate,
                                   records if with_outcomes else None):
             key = (cell.method, cell.task, cell.split, cell.demos, cell.learned)
-            other = cells.get(key)
-            if other is None:
-                cells[key] = cell
-                continue
-            if pick == "error":
-                raise ValueError(f"two runs for {cell.method} on {cell.task} {cell.split}: "
-                                 f"{other.source} and {cell.source}; give the paths of one, "
-                                 "or --pick newest")
-            old, new = sorted((other, cell), key=lambda c: _written_ns(c.source))
-            cells[key] = new
-            dropped.append((key, old.source))
+            keep_newest(cells, dropped, key, cell, lambda c: _written_ns(c.source), pick,
+                        lambda other, c=cell: f"two runs for {c.method} on {c.task} "
+                        f"{c.split}: {other.source} and {c.source}; give the paths of one, "
+                        "or --pick newest")
     # named against the run finally shown, which is the newest of three or more too
-    return list(cells.values()), [DroppedRun(key[0], key[1], key[2], cells[key].source, source)
-                                  for key, source in dropped]
+    return list(cells.values()), [DroppedRun(key[0], key[1], key[2], cells[key].source,
+                                             old.source) for key, old in dropped]
 
 
 def load_cells(paths: Sequence[Path], rate: str, with_outcomes: bool = False,
